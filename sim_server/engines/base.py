@@ -1,0 +1,158 @@
+"""The one interface between the protocol layer and a physics engine.
+
+The protocol layer (``sim_server.api``) only ever talks to an :class:`Engine`: it never imports
+pybullet or any scene module. An engine instance holds one loaded scene. Adding an engine (MuJoCo,
+a proxy to a real CoppeliaSim, ...) means writing a subclass and registering it in
+``sim_server.engines.registry``; the protocol code does not change.
+
+Conventions (CoppeliaSim's): SI units, radians, world frame z up, quaternions ``[qx, qy, qz, qw]``.
+Handles are small non-negative ints chosen by the engine and stable for the scene's lifetime.
+"""
+from __future__ import annotations
+
+import abc
+from dataclasses import dataclass, field
+from typing import Any, Callable, Sequence
+
+# Object types and joint subtypes, with CoppeliaSim's numbers (spec 4.7).
+OBJECT_SHAPE = 0
+OBJECT_JOINT = 1
+OBJECT_DUMMY = 4
+OBJECT_FORCE_SENSOR = 12
+JOINT_REVOLUTE = 10
+JOINT_PRISMATIC = 11
+
+
+class EngineError(Exception):
+    """An API-level error; its text becomes the ``err`` reply (e.g. ``object is not a joint.``)."""
+
+
+@dataclass
+class SceneObject:
+    handle: int
+    alias: str
+    object_type: int
+    parent: int = -1  # -1: child of the world
+    joint_type: int | None = None  # JOINT_REVOLUTE / JOINT_PRISMATIC for joints
+
+
+@dataclass
+class ScriptFunction:
+    """A function a scene offers through ``sim.callScriptFunction('name@Alias', ...)``.
+
+    ``call(*args)`` runs when the request arrives and returns the reply's value list.
+    With ``advances=True`` the call only prepares a pass (e.g. applies an action); the server then
+    runs one simulation pass under exactly the rules of ``sim.step`` (stepping barrier included)
+    and replies with ``after()``'s value list. That makes "act, step, observe" one round trip.
+    """
+
+    call: Callable[..., list]
+    advances: bool = False
+    after: Callable[[], list] | None = None
+
+
+class SignalStore:
+    """Float, int32 and string signals shared by the server and the scene (``sim.*Signal``)."""
+
+    def __init__(self) -> None:
+        self.float: dict[str, float] = {}
+        self.int32: dict[str, int] = {}
+        self.string: dict[str, bytes] = {}
+
+
+@dataclass
+class EngineInfo:
+    name: str  # engine name, e.g. 'pybullet'
+    scene: str  # scene name, e.g. 'cart_table'
+    extra: dict[str, Any] = field(default_factory=dict)
+
+
+class Engine(abc.ABC):
+    """One physics engine holding one scene.
+
+    Lifecycle driven by the server: ``start()`` when the simulation starts (snapshot the scene),
+    ``step(dt)`` once per pass, ``stop()`` when it stops (restore the snapshot), ``close()`` at
+    the end. Setters called while stopped change the scene itself, hence the next run's start.
+    """
+
+    engine_name: str = "?"
+    scene_name: str = "?"
+
+    def __init__(self, signals: SignalStore | None = None) -> None:
+        self.signals = signals if signals is not None else SignalStore()
+
+    # --- scene description -------------------------------------------------------------
+    @abc.abstractmethod
+    def objects(self) -> list[SceneObject]:
+        """Every object of the scene, parents before children."""
+
+    def script_functions(self) -> dict[str, ScriptFunction]:
+        """Functions offered to ``sim.callScriptFunction`` as ``'name@Alias'`` keys."""
+        return {}
+
+    # --- lifecycle ------------------------------------------------------------------------
+    @abc.abstractmethod
+    def start(self) -> None:
+        """Simulation starts: remember the scene's state so that ``stop`` can restore it."""
+
+    @abc.abstractmethod
+    def stop(self) -> None:
+        """Simulation stopped: restore the state remembered by ``start``."""
+
+    @abc.abstractmethod
+    def step(self, dt: float) -> None:
+        """Advance exactly one pass of ``dt`` seconds, applying the commands sent so far."""
+
+    def close(self) -> None:
+        """Release engine resources."""
+
+    # --- joints ---------------------------------------------------------------------------
+    @abc.abstractmethod
+    def get_joint_position(self, handle: int) -> float: ...
+
+    @abc.abstractmethod
+    def set_joint_position(self, handle: int, position: float) -> None: ...
+
+    @abc.abstractmethod
+    def get_joint_velocity(self, handle: int) -> float: ...
+
+    def set_joint_target_position(self, handle: int, target: float) -> None:
+        raise EngineError("joint has no position control in this scene.")
+
+    def set_joint_target_velocity(self, handle: int, target: float) -> None:
+        raise EngineError("joint has no velocity control in this scene.")
+
+    def set_joint_target_force(self, handle: int, force: float) -> None:
+        raise EngineError("joint has no force control in this scene.")
+
+    def get_joint_target_force(self, handle: int) -> float:
+        return 0.0
+
+    def get_joint_force(self, handle: int) -> float:
+        return 0.0
+
+    # --- objects --------------------------------------------------------------------------
+    @abc.abstractmethod
+    def get_object_pose(self, handle: int) -> tuple[list[float], list[float]]:
+        """World position [x, y, z] (m) and quaternion [qx, qy, qz, qw]."""
+
+    def set_object_position(self, handle: int, position: Sequence[float]) -> None:
+        raise EngineError("object cannot be moved in this scene.")
+
+    def get_object_velocity(self, handle: int) -> tuple[list[float], list[float]]:
+        """World linear (m/s) and angular (rad/s) velocity."""
+        return [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]
+
+    def read_force_sensor(self, handle: int) -> tuple[list[float], list[float]]:
+        """Force (N) and torque (N·m) in the sensor's frame, as ``sim.readForceSensor``."""
+        raise EngineError("object is not a force sensor.")
+
+    def add_force_and_torque(
+        self, handle: int, force: Sequence[float] | None, torque: Sequence[float] | None
+    ) -> None:
+        """World-frame force at the centre of mass and torque, for the next pass only."""
+        raise EngineError("object is not a shape.")
+
+    # --- info -------------------------------------------------------------------------------
+    def info(self) -> EngineInfo:
+        return EngineInfo(self.engine_name, self.scene_name)
