@@ -1,0 +1,569 @@
+"""The ``sim.*`` functions: argument checks, return shapes and error texts of CoppeliaSim 4.6.
+
+Each function returns the reply's ``ret`` list (spec 1.3: ``[x]`` gives the client ``x``,
+``[[x, y, z]]`` a list, ``[a, b, c]`` a tuple, ``[]`` None), or a :class:`WaitForPasses` when the
+call may only return after simulation passes (``sim.step``, ``sim.wait``, advancing script
+functions); the server decides when. Errors are :class:`ApiError` with the text the client shows.
+Nothing here executes code sent by a client: there is no eval and no script string.
+"""
+from __future__ import annotations
+
+import fnmatch
+import logging
+import os
+import random
+import re
+import time
+from dataclasses import dataclass, field
+from typing import Any, Callable
+
+from . import constants as C
+from .engines.base import (
+    OBJECT_FORCE_SENSOR, OBJECT_JOINT, OBJECT_SHAPE, EngineError, SceneObject,
+)
+from .engines.registry import scene_names
+from .simulation import STOPPED, Simulation
+from .spatial import euler_from_quaternion, quat_conjugate, quat_multiply, rotate
+
+HANDLE_WORLD, HANDLE_PARENT = -1, -11
+
+
+class ApiError(Exception):
+    """Becomes ``{'err': text}``."""
+
+
+@dataclass
+class ClientState:
+    """What the server remembers per client uuid (spec 1.6)."""
+
+    uuid: str
+    stepping_level: int = 0
+    desired_step: int = 0
+    timeout_s: float = 600.0
+    last_seen: float = field(default_factory=time.monotonic)
+
+
+@dataclass
+class WaitForPasses:
+    """Reply only after the simulation has advanced.
+
+    ``passes``: this many more passes (``sim.step`` is 1); ``until_time``: until simulation time
+    reaches it (``sim.wait``). ``after`` builds the ``ret`` list once done (default ``[]``).
+    """
+
+    passes: int = 1
+    until_time: float | None = None
+    after: Callable[[], list] | None = None
+
+
+# --- argument checking --------------------------------------------------------------------
+_TYPE_NAMES = {"i": "an integer", "f": "a number", "s": "a string", "b": "a bool",
+               "t": "a table", "d": "a map", "x": "a value"}
+
+
+def _check(args: list, spec: str) -> list:
+    """Check positional args against ``spec`` (one letter each; upper case = optional).
+
+    i int, f number, s string, b bool, t array, d map, x anything; optional args may be None.
+    """
+    required = sum(1 for c in spec if c.islower())
+    if len(args) < required or any(args[k] is None for k in range(required) if spec[k].islower()):
+        if len(args) < required:
+            raise ApiError("the function requires more arguments.")
+        raise ApiError("one of the function's argument type is not correct.")
+    out = []
+    for k, code in enumerate(spec):
+        v = args[k] if k < len(args) else None
+        c = code.lower()
+        if v is None:
+            out.append(None)
+            continue
+        ok = {
+            "i": isinstance(v, int) and not isinstance(v, bool) or (isinstance(v, float) and v.is_integer()),
+            "f": isinstance(v, (int, float)) and not isinstance(v, bool),
+            "s": isinstance(v, (str, bytes)),
+            "b": isinstance(v, (bool, int, float)),
+            "t": isinstance(v, list),
+            "d": isinstance(v, dict),
+            "x": True,
+        }[c]
+        if not ok:
+            raise ApiError(f"argument {k + 1} is not {_TYPE_NAMES[c]}.")
+        if c == "i":
+            v = int(v)
+        elif c == "f":
+            v = float(v)
+        elif c == "b":
+            v = bool(v)
+        elif c == "s" and isinstance(v, bytes):
+            v = v.decode("utf-8", "replace")
+        out.append(v)
+    return out
+
+
+def _vec(v: Any, n: int, k: int) -> list[float]:
+    if not isinstance(v, list) or len(v) < n:
+        raise ApiError(f"argument {k} is not a table." if not isinstance(v, list) else "incorrect table size.")
+    try:
+        return [float(x) for x in v[:n]]
+    except (TypeError, ValueError):
+        raise ApiError(f"argument {k} is not a table of numbers.") from None
+
+
+class SimApi:
+    """The ``sim`` namespace over one :class:`Simulation`.
+
+    ``clients`` is a callable returning every known :class:`ClientState` (``stopSimulation``
+    clears all their stepping levels, spec 3.3).
+    """
+
+    def __init__(self, sim: Simulation, clients: Callable[[], list[ClientState]] = lambda: []):
+        self.sim = sim
+        self.clients = clients
+        self.bool_params: dict[int, bool] = {}
+        self._functions: dict[str, Callable[..., Any]] = {
+            name[len("f_"):]: getattr(self, name) for name in dir(self) if name.startswith("f_")
+        }
+
+    # --- namespace -------------------------------------------------------------------------
+    def function_names(self) -> list[str]:
+        return sorted(self._functions)
+
+    def info(self) -> dict:
+        """``zmqRemoteApi.info('sim')``: every function and constant (spec 2.2)."""
+        out: dict[str, dict] = {name: {"func": {}} for name in self._functions}
+        out.update({name: {"const": value} for name, value in C.SIM_CONSTANTS.items()})
+        return out
+
+    def call(self, client: ClientState, name: str, args: list) -> list | WaitForPasses:
+        fn = self._functions.get(name)
+        if fn is None:
+            raise KeyError(name)
+        try:
+            return fn(client, args)
+        except EngineError as exc:
+            raise ApiError(f"in sim.{name}: {exc}") from None
+        except ApiError as exc:
+            raise ApiError(f"in sim.{name}: {exc}") from None
+
+    # --- objects ---------------------------------------------------------------------------
+    def _objects(self) -> list[SceneObject]:
+        return self.sim.engine.objects()
+
+    def _object(self, handle: int, kind: int | None = None) -> SceneObject:
+        for obj in self._objects():
+            if obj.handle == handle:
+                if kind is not None and obj.object_type != kind:
+                    raise ApiError({OBJECT_JOINT: "object is not a joint.",
+                                    OBJECT_SHAPE: "object is not a shape.",
+                                    OBJECT_FORCE_SENSOR: "object is not a force sensor."}[kind])
+                return obj
+        raise ApiError("object does not exist.")
+
+    def _children(self, parent: int) -> list[SceneObject]:
+        return [o for o in self._objects() if o.parent == parent]
+
+    def _find_below(self, base: int, element: str) -> list[SceneObject]:
+        """Objects below ``base`` whose alias matches ``element``: current level first, then
+        deeper (spec 4.8). ``alias[n]`` picks the n-th matching sibling at one level."""
+        m = re.fullmatch(r"(.*)\[(\d+)\]", element)
+        pattern, sibling = (m.group(1), int(m.group(2))) if m else (element, None)
+        found: list[SceneObject] = []
+        level = self._children(base)
+        while level:
+            matches = [o for o in level if fnmatch.fnmatchcase(o.alias, pattern)]
+            if sibling is not None:
+                matches = matches[sibling:sibling + 1]
+            found.extend(matches)
+            level = [c for o in level for c in self._children(o.handle)]
+        return found
+
+    def _resolve(self, path: str, index: int = 0) -> int:
+        if not path or path[0] not in "/.:":
+            path = "/" + path  # old-style bare name (sim.getObjectHandle); lenient on purpose
+        if path[0] != "/":
+            raise ApiError("object does not exist, or alias/path is ill formatted.")
+        elements = [e for e in path.split("/") if e]
+        m = re.fullmatch(r"(.*)\{(\d+)\}", elements[-1]) if elements else None
+        if m:
+            elements[-1], index = m.group(1), int(m.group(2))
+        if not elements:
+            raise ApiError("object does not exist, or alias/path is ill formatted.")
+        bases = [-1]
+        for k, element in enumerate(elements):
+            last = k == len(elements) - 1
+            candidates: list[SceneObject] = []
+            for b in bases:
+                candidates.extend(self._find_below(b, element))
+            if not candidates:
+                break
+            bases = [c.handle for c in candidates] if last else [candidates[0].handle]
+        else:
+            if index < len(bases):
+                return bases[index]
+        raise ApiError("object does not exist, or alias/path is ill formatted.")
+
+    def f_getObject(self, client: ClientState, args: list) -> list:
+        path, options = _check(args, "sD")
+        options = options or {}
+        try:
+            return [self._resolve(path, int(options.get("index", 0) or 0))]
+        except ApiError:
+            if options.get("noError"):
+                return [-1]
+            raise
+
+    def f_getObjectHandle(self, client: ClientState, args: list) -> list:
+        path, options = _check(args, "sD")
+        return self.f_getObject(client, [re.sub(r"#\d*$", "", path), options])
+
+    def _full_path(self, obj: SceneObject) -> str:
+        parts = [obj.alias]
+        while obj.parent != -1:
+            obj = self._object(obj.parent)
+            parts.append(obj.alias)
+        return "/" + "/".join(reversed(parts))
+
+    def f_getObjectAlias(self, client: ClientState, args: list) -> list:
+        handle, options = _check(args, "iI")
+        obj = self._object(handle)
+        if options is None or options == -1:
+            return [obj.alias]
+        if options == 0:
+            siblings = [o for o in self._children(obj.parent) if o.alias == obj.alias]
+            return [obj.alias if len(siblings) == 1 else f"{obj.alias}[{siblings.index(obj)}]"]
+        if options == 1 and sum(o.alias == obj.alias for o in self._objects()) == 1:
+            return ["/" + obj.alias]
+        return [self._full_path(obj)]
+
+    def f_getObjectParent(self, client: ClientState, args: list) -> list:
+        (handle,) = _check(args, "i")
+        return [self._object(handle).parent]
+
+    def f_getObjectsInTree(self, client: ClientState, args: list) -> list:
+        base, obj_type, _options = _check(args, "iII")
+        objs = self._objects()
+        if base not in (-12, -1):
+            root = self._object(base)
+            keep, frontier = {root.handle}, [root.handle]
+            while frontier:
+                kids = [o.handle for o in objs if o.parent in frontier]
+                keep.update(kids)
+                frontier = kids
+            objs = [o for o in objs if o.handle in keep]
+        if obj_type is not None and obj_type != -2:
+            objs = [o for o in objs if o.object_type == obj_type]
+        return [[o.handle for o in objs]]
+
+    def f_getObjectType(self, client: ClientState, args: list) -> list:
+        (handle,) = _check(args, "i")
+        return [self._object(handle).object_type]
+
+    def f_isHandle(self, client: ClientState, args: list) -> list:
+        (handle,) = _check(args, "x")
+        return [isinstance(handle, int) and any(o.handle == handle for o in self._objects())]
+
+    # --- joints ----------------------------------------------------------------------------
+    def _joint(self, handle: int) -> int:
+        self._object(handle, OBJECT_JOINT)
+        return handle
+
+    def f_getJointPosition(self, client: ClientState, args: list) -> list:
+        (h,) = _check(args, "i")
+        return [float(self.sim.engine.get_joint_position(self._joint(h)))]
+
+    def f_setJointPosition(self, client: ClientState, args: list) -> list:
+        h, pos = _check(args, "if")
+        self.sim.engine.set_joint_position(self._joint(h), pos)
+        return [1]
+
+    def f_getJointVelocity(self, client: ClientState, args: list) -> list:
+        (h,) = _check(args, "i")
+        return [float(self.sim.engine.get_joint_velocity(self._joint(h)))]
+
+    def f_setJointTargetPosition(self, client: ClientState, args: list) -> list:
+        h, target, _motion = _check(args, "ifT")
+        self.sim.engine.set_joint_target_position(self._joint(h), target)
+        return [1]
+
+    def f_setJointTargetVelocity(self, client: ClientState, args: list) -> list:
+        h, target, _motion = _check(args, "ifT")
+        self.sim.engine.set_joint_target_velocity(self._joint(h), target)
+        return [1]
+
+    def f_setJointTargetForce(self, client: ClientState, args: list) -> list:
+        h, force, signed = _check(args, "ifB")
+        if signed is False:
+            force = abs(force)
+        self.sim.engine.set_joint_target_force(self._joint(h), force)
+        return []
+
+    def f_getJointTargetForce(self, client: ClientState, args: list) -> list:
+        (h,) = _check(args, "i")
+        return [float(self.sim.engine.get_joint_target_force(self._joint(h)))]
+
+    def f_getJointForce(self, client: ClientState, args: list) -> list:
+        (h,) = _check(args, "i")
+        return [float(self.sim.engine.get_joint_force(self._joint(h)))]
+
+    # --- poses -----------------------------------------------------------------------------
+    def _pose_relative(self, handle: int, relative_to: int | None) -> tuple[list[float], list[float]]:
+        pos, quat = self.sim.engine.get_object_pose(self._object(handle).handle)
+        ref = HANDLE_WORLD if relative_to is None else relative_to
+        if ref == HANDLE_PARENT:
+            ref = self._object(handle).parent
+        if ref == HANDLE_WORLD:
+            return list(pos), list(quat)
+        rpos, rquat = self.sim.engine.get_object_pose(self._object(ref).handle)
+        inv = quat_conjugate(rquat)
+        rel = rotate(inv, [p - r for p, r in zip(pos, rpos)])
+        return rel, quat_multiply(inv, quat)
+
+    def f_getObjectPosition(self, client: ClientState, args: list) -> list:
+        h, rel = _check(args, "iI")
+        return [self._pose_relative(h, rel)[0]]
+
+    def f_setObjectPosition(self, client: ClientState, args: list) -> list:
+        h, a, b = _check(args, "ixX")
+        pos, rel = (a, b) if isinstance(a, list) else (b, a)  # legacy order (handle, rel, pos)
+        if rel not in (None, HANDLE_WORLD):
+            raise ApiError("only positions relative to the world (-1) can be set here.")
+        self.sim.engine.set_object_position(self._object(h).handle, _vec(pos, 3, 2))
+        return []
+
+    def f_getObjectQuaternion(self, client: ClientState, args: list) -> list:
+        h, rel = _check(args, "iI")
+        wxyz = bool(h & C.SIM_CONSTANTS["handleflag_wxyzquat"])
+        q = self._pose_relative(h & ~C.SIM_CONSTANTS["handleflag_wxyzquat"], rel)[1]
+        return [[q[3], q[0], q[1], q[2]] if wxyz else q]
+
+    def f_getObjectOrientation(self, client: ClientState, args: list) -> list:
+        h, rel = _check(args, "iI")
+        return [euler_from_quaternion(self._pose_relative(h, rel)[1])]
+
+    def f_getObjectPose(self, client: ClientState, args: list) -> list:
+        h, rel = _check(args, "iI")
+        pos, q = self._pose_relative(h, rel)
+        return [pos + q]
+
+    def f_getObjectVelocity(self, client: ClientState, args: list) -> list:
+        (h,) = _check(args, "i")
+        lin, ang = self.sim.engine.get_object_velocity(self._object(h & ~C.SIM_CONSTANTS["handleflag_axis"]).handle)
+        return [list(lin), list(ang)]
+
+    def f_getVelocity(self, client: ClientState, args: list) -> list:
+        (h,) = _check(args, "i")
+        self._object(h, OBJECT_SHAPE)
+        return self.f_getObjectVelocity(client, args)
+
+    # --- forces and sensors ----------------------------------------------------------------
+    def f_addForceAndTorque(self, client: ClientState, args: list) -> list:
+        h, force, torque = _check(args, "iTT")
+        self._object(h, OBJECT_SHAPE)
+        self.sim.engine.add_force_and_torque(
+            h, _vec(force, 3, 2) if force is not None else None,
+            _vec(torque, 3, 3) if torque is not None else None)
+        return [1]
+
+    def f_readForceSensor(self, client: ClientState, args: list) -> list:
+        (h,) = _check(args, "i")
+        self._object(h, OBJECT_FORCE_SENSOR)
+        if self.sim.state == STOPPED:
+            return [0, [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]]  # spec 4.4: no data while stopped
+        force, torque = self.sim.engine.read_force_sensor(h)
+        return [1, [float(v) for v in force], [float(v) for v in torque]]
+
+    # --- scripts -----------------------------------------------------------------------------
+    def f_callScriptFunction(self, client: ClientState, args: list) -> list | WaitForPasses:
+        name, _script = _check(args[:2], "sX")
+        functions = self.sim.engine.script_functions()
+        fn = functions.get(name)
+        if fn is None:
+            raise ApiError(f"script function {name!r} does not exist in scene {self.sim.scene!r} "
+                           f"(available: {', '.join(sorted(functions)) or 'none'}).")
+        try:
+            ret = fn.call(*args[2:])
+        except TypeError as exc:
+            raise ApiError(f"{name}: {exc}") from None
+        if fn.advances:
+            return WaitForPasses(passes=1, after=fn.after)
+        return list(ret) if ret is not None else []
+
+    def f_getScriptFunctions(self, client: ClientState, args: list) -> list:
+        return [sorted(self.sim.engine.script_functions())]
+
+    # --- simulation control ----------------------------------------------------------------
+    def f_startSimulation(self, client: ClientState, args: list) -> list:
+        self.sim.start()
+        return []
+
+    def f_pauseSimulation(self, client: ClientState, args: list) -> list:
+        self.sim.pause()
+        return []
+
+    def f_stopSimulation(self, client: ClientState, args: list) -> list:
+        # A remote stop clears every client's stepping, as CoppeliaSim 4.6+ does (spec 3.3).
+        for c in self.clients():
+            c.stepping_level = 0
+        client.stepping_level = 0
+        self.sim.stop()
+        return []
+
+    def f_getSimulationState(self, client: ClientState, args: list) -> list:
+        return [self.sim.state]
+
+    def f_getSimulationStopping(self, client: ClientState, args: list) -> list:
+        return [self.sim.state == STOPPED]
+
+    def f_getSimulationTime(self, client: ClientState, args: list) -> list:
+        return [self.sim.t]
+
+    def f_getSimulationTimeStep(self, client: ClientState, args: list) -> list:
+        return [self.sim.dt]
+
+    def f_setStepping(self, client: ClientState, args: list) -> list:
+        (enable,) = _check(args, "x")
+        previous = client.stepping_level
+        if enable:
+            if previous == 0:
+                client.desired_step = self.sim.pass_count
+            client.stepping_level += 1
+        else:
+            client.stepping_level = max(0, previous - 1)
+        return [previous]
+
+    def f_step(self, client: ClientState, args: list) -> WaitForPasses:
+        return WaitForPasses(passes=1)
+
+    def f_yield(self, client: ClientState, args: list) -> WaitForPasses:
+        return WaitForPasses(passes=1)
+
+    def f_wait(self, client: ClientState, args: list) -> WaitForPasses:
+        dt, sim_time = _check(args, "fB")
+        if sim_time is False:
+            raise ApiError("only simulation-time waits are supported.")
+        target = self.sim.t + dt
+        return WaitForPasses(passes=0, until_time=target, after=lambda: [target - self.sim.t])
+
+    def f_getRealTimeSimulation(self, client: ClientState, args: list) -> list:
+        return [self.sim.realtime]
+
+    def f_loadScene(self, client: ClientState, args: list) -> list:
+        (name,) = _check(args, "s")
+        if self.sim.state != STOPPED:
+            raise ApiError("simulation is not stopped.")
+        name = name.split("@")[0]
+        name = os.path.splitext(os.path.basename(name))[0] or self.sim.scene
+        if name not in scene_names(self.sim.engine_name):
+            raise ApiError(f"scene {name!r} does not exist for engine {self.sim.engine_name!r} "
+                           f"(available: {', '.join(scene_names(self.sim.engine_name))}).")
+        self.sim.load_scene(name)
+        return [1]
+
+    # --- parameters ------------------------------------------------------------------------
+    def f_getFloatParam(self, client: ClientState, args: list) -> list:
+        (pid,) = _check(args, "i")
+        if pid in (1,):
+            return [self.sim.dt]
+        if pid in (3, 5):  # physics step: the engine's own substeps live inside one pass
+            return [self.sim.dt]
+        if pid == 0:
+            return [random.random()]
+        raise ApiError("invalid parameter.")
+
+    def f_setFloatParam(self, client: ClientState, args: list) -> list:
+        pid, value = _check(args, "if")
+        if pid == 1:
+            return [1 if self.sim.set_dt(value) else 0]
+        raise ApiError("invalid parameter.")
+
+    def f_getBoolParam(self, client: ClientState, args: list) -> list:
+        (pid,) = _check(args, "i")
+        if pid == 25:
+            return [self.sim.realtime]
+        if pid in (16, 6):
+            return [pid == 6]
+        if pid == 34:
+            return [True]
+        return [self.bool_params.get(pid, False)]
+
+    def f_setBoolParam(self, client: ClientState, args: list) -> list:
+        pid, value = _check(args, "ib")
+        if pid == 25:
+            if self.sim.state != STOPPED:
+                return [0]  # spec 6.14: real-time mode only changes while stopped
+            self.sim.realtime = value
+            return [1]
+        if pid in (58, 59):
+            raise ApiError("this server executes no client code; the parameter cannot be set.")
+        self.bool_params[pid] = value
+        return [1]
+
+    def f_getInt32Param(self, client: ClientState, args: list) -> list:
+        (pid,) = _check(args, "i")
+        values = {1: C.PROGRAM_VERSION, 4: 0, 7: 1, 8: 0, 19: 2, 21: 0, 24: os.cpu_count() or 1,
+                  30: 0, 34: 0, 36: 0, 39: C.PROGRAM_VERSION * 100, 52: os.getpid(), 0: 0}
+        if pid not in values:
+            raise ApiError("invalid parameter.")
+        return [values[pid]]
+
+    def f_getStringParam(self, client: ClientState, args: list) -> list:
+        (pid,) = _check(args, "i")
+        values = {15: self.sim.scene, 13: self.sim.scene, 14: "", 0: "", 132: ""}
+        if pid not in values:
+            raise ApiError("invalid parameter.")
+        return [values[pid]]
+
+    def f_getSystemTime(self, client: ClientState, args: list) -> list:
+        return [time.monotonic()]
+
+    def f_addLog(self, client: ClientState, args: list) -> list:
+        _verbosity, msg = _check(args, "is")
+        logging.getLogger("sim_server.scene").info("%s", msg)
+        return []
+
+    # --- signals -----------------------------------------------------------------------------
+    def f_setFloatSignal(self, client: ClientState, args: list) -> list:
+        name, value = _check(args, "sf")
+        self.sim.signals.float[name] = value
+        return [1]
+
+    def f_getFloatSignal(self, client: ClientState, args: list) -> list:
+        (name,) = _check(args, "s")
+        v = self.sim.signals.float.get(name)
+        return [] if v is None else [v]
+
+    def f_clearFloatSignal(self, client: ClientState, args: list) -> list:
+        (name,) = _check(args, "s")
+        return [1 if self.sim.signals.float.pop(name, None) is not None else 0]
+
+    def f_setInt32Signal(self, client: ClientState, args: list) -> list:
+        name, value = _check(args, "si")
+        self.sim.signals.int32[name] = value
+        return [1]
+
+    def f_getInt32Signal(self, client: ClientState, args: list) -> list:
+        (name,) = _check(args, "s")
+        v = self.sim.signals.int32.get(name)
+        return [] if v is None else [v]
+
+    def f_clearInt32Signal(self, client: ClientState, args: list) -> list:
+        (name,) = _check(args, "s")
+        return [1 if self.sim.signals.int32.pop(name, None) is not None else 0]
+
+    def f_setStringSignal(self, client: ClientState, args: list) -> list:
+        name, value = _check(args, "sx")
+        if not isinstance(value, (str, bytes)):
+            raise ApiError("argument 2 is not a string/buffer.")
+        self.sim.signals.string[name] = value.encode() if isinstance(value, str) else bytes(value)
+        return [1]
+
+    def f_getStringSignal(self, client: ClientState, args: list) -> list:
+        (name,) = _check(args, "s")
+        v = self.sim.signals.string.get(name)
+        return [] if v is None else [v]
+
+    def f_clearStringSignal(self, client: ClientState, args: list) -> list:
+        (name,) = _check(args, "s")
+        return [1 if self.sim.signals.string.pop(name, None) is not None else 0]
+

@@ -1,0 +1,93 @@
+"""The simulation's state machine: states, time, passes, start/stop/pause (spec section 3).
+
+Knows nothing of ZeroMQ: the server (``sim_server.server``) and an in-process caller drive it the
+same way. Time is accumulated (``t += dt``), never multiplied, as in CoppeliaSim: after 300 passes
+of 0.01 s, ``t == 2.99999999999998``.
+"""
+from __future__ import annotations
+
+import logging
+
+from .engines.base import Engine, SignalStore
+from .engines.registry import create_engine
+
+log = logging.getLogger("sim_server")
+
+STOPPED = 0
+PAUSED = 8
+ADVANCING_FIRSTAFTERSTOP = 16
+ADVANCING_RUNNING = 17
+ADVANCING_FIRSTAFTERPAUSE = 20
+
+DT_MIN, DT_MAX = 0.0001, 10.0  # CoppeliaSim clamps dt to this range (spec 3.2)
+
+
+class Simulation:
+    """One scene in one engine, with CoppeliaSim's simulation states and clock."""
+
+    def __init__(self, engine_name: str, scene: str, dt: float = 0.01) -> None:
+        self.engine_name = engine_name
+        self.signals = SignalStore()
+        self.scene = scene
+        self.engine: Engine = create_engine(engine_name, scene, self.signals)
+        self.state = STOPPED
+        self.dt = float(dt)
+        self.t = 0.0
+        self.pass_count = 0
+        self.realtime = False
+
+    # --- state -------------------------------------------------------------------------------
+    @property
+    def running(self) -> bool:
+        """True while passes advance (state & 16)."""
+        return bool(self.state & 16)
+
+    def start(self) -> None:
+        """From stopped: snapshot the scene, t = 0, state 16. From paused: state 20. Else no-op."""
+        if self.state == STOPPED:
+            self.engine.start()
+            self.t = 0.0
+            self.pass_count = 0
+            self.state = ADVANCING_FIRSTAFTERSTOP
+        elif self.state == PAUSED:
+            self.state = ADVANCING_FIRSTAFTERPAUSE
+
+    def pause(self) -> None:
+        if self.running:
+            self.state = PAUSED
+
+    def stop(self) -> None:
+        """Straight to stopped (spec 3.7 option b) and the scene restored to its state at start.
+
+        ``t`` keeps its final value until the next start, as in CoppeliaSim.
+        """
+        if self.state != STOPPED:
+            self.engine.stop()
+            self.state = STOPPED
+
+    def run_pass(self) -> None:
+        """Exactly one pass: the engine advances ``dt`` with the commands sent so far."""
+        self.engine.step(self.dt)
+        self.t += self.dt
+        self.pass_count += 1
+        if self.state in (ADVANCING_FIRSTAFTERSTOP, ADVANCING_FIRSTAFTERPAUSE):
+            self.state = ADVANCING_RUNNING
+
+    def set_dt(self, dt: float) -> bool:
+        """Only while stopped (spec 3.2); returns False, silently, otherwise."""
+        if self.state != STOPPED:
+            return False
+        self.dt = min(max(float(dt), DT_MIN), DT_MAX)
+        return True
+
+    def load_scene(self, scene: str) -> None:
+        """Replace the scene (same engine). The caller checks the simulation is stopped."""
+        engine = create_engine(self.engine_name, scene, self.signals)
+        self.engine.close()
+        self.engine = engine
+        self.scene = scene
+        self.t = 0.0
+        self.pass_count = 0
+
+    def close(self) -> None:
+        self.engine.close()
