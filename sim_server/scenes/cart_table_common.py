@@ -1,0 +1,88 @@
+"""What every cart-table engine shares: object layout, geometry, script functions.
+
+Objects (handles in this order, parents before children):
+``pivot`` (revolute, ground→table, θ rad, > 0 tilts the top towards +x), ``Table`` (shape),
+``slider`` (prismatic, table→cart, x m along the top, 0 at its middle), ``Cart`` (shape).
+
+Reported frames (world, z up, pivot at the origin): ``Table`` = the middle of the top, at z_c along
+the table's axis; ``Cart`` = the cart's point mass; ``pivot`` = the origin, fixed to the ground;
+``slider`` = the middle of the top, fixed to the table. All rotate about +y by θ.
+No pybullet import here: the reference engine must run without it.
+"""
+from __future__ import annotations
+
+import math
+from numbers import Real
+
+from ..engines.base import (
+    JOINT_PRISMATIC,
+    JOINT_REVOLUTE,
+    OBJECT_JOINT,
+    OBJECT_SHAPE,
+    EngineError,
+    SceneObject,
+    ScriptFunction,
+)
+from .cart_table_params import CartTableParams
+
+PIVOT, TABLE, SLIDER, CART = 0, 1, 2, 3
+
+OBJECTS = (
+    SceneObject(PIVOT, "pivot", OBJECT_JOINT, -1, JOINT_REVOLUTE),
+    SceneObject(TABLE, "Table", OBJECT_SHAPE, PIVOT),
+    SceneObject(SLIDER, "slider", OBJECT_JOINT, TABLE, JOINT_PRISMATIC),
+    SceneObject(CART, "Cart", OBJECT_SHAPE, SLIDER),
+)
+
+
+def tilt_quaternion(theta: float) -> list[float]:
+    """Quaternion [qx, qy, qz, qw] of a rotation by ``theta`` rad about +y."""
+    return [0.0, math.sin(0.5 * theta), 0.0, math.cos(0.5 * theta)]
+
+
+def point_on_table(theta: float, along: float, up: float) -> list[float]:
+    """World position of the table-frame point (along x, up z): R_y(θ)·[along, 0, up]."""
+    c, s = math.cos(theta), math.sin(theta)
+    return [along * c + up * s, 0.0, -along * s + up * c]
+
+
+def clip_force(force: object, limit: float) -> float:
+    """A finite cart force (N) clipped to ±limit; accepts a number or a one-element list."""
+    if isinstance(force, (list, tuple)) and len(force) == 1:
+        force = force[0]
+    if isinstance(force, bool) or not isinstance(force, Real) or not math.isfinite(force):
+        raise EngineError("force must be a finite number.")
+    return max(-limit, min(limit, float(force)))
+
+
+class CartTableScripts:
+    """Mixin giving an Engine the cart-table's script functions (``'name@Table'``).
+
+    Needs ``self.params`` (CartTableParams) and the Engine joint getters/setters."""
+
+    params: CartTableParams
+
+    def cart_table_state(self) -> list[float]:
+        """[θ (rad), θ̇ (rad/s), x (m), ẋ (m/s)]."""
+        return [
+            self.get_joint_position(PIVOT),
+            self.get_joint_velocity(PIVOT),
+            self.get_joint_position(SLIDER),
+            self.get_joint_velocity(SLIDER),
+        ]
+
+    def _env_step_call(self, *args: object) -> list:
+        if len(args) != 1:
+            raise EngineError("envStep expects one argument: the cart force (N).")
+        self.set_joint_target_force(SLIDER, clip_force(args[0], self.params.force_limit))
+        return []
+
+    def script_functions(self) -> dict[str, ScriptFunction]:
+        return {
+            "getParameters@Table": ScriptFunction(call=lambda *a: [self.params.as_dict()]),
+            "getState@Table": ScriptFunction(call=lambda *a: [self.cart_table_state()]),
+            # One RL step per round trip: apply the force, the server runs one pass, reply state.
+            "envStep@Table": ScriptFunction(
+                call=self._env_step_call, advances=True, after=lambda: [self.cart_table_state()]
+            ),
+        }
