@@ -33,6 +33,8 @@ class Simulation:
         self.state = STOPPED
         self.dt = float(dt)
         self.t = 0.0
+        # Passes since the server started; never reset, so stepping clients' desired_step
+        # (spec 3.3) stays comparable across runs.
         self.pass_count = 0
         self.realtime = False
 
@@ -47,7 +49,6 @@ class Simulation:
         if self.state == STOPPED:
             self.engine.start()
             self.t = 0.0
-            self.pass_count = 0
             self.state = ADVANCING_FIRSTAFTERSTOP
         elif self.state == PAUSED:
             self.state = ADVANCING_FIRSTAFTERPAUSE
@@ -87,7 +88,6 @@ class Simulation:
         self.engine = engine
         self.scene = scene
         self.t = 0.0
-        self.pass_count = 0
 
     def close(self) -> None:
         self.engine.close()

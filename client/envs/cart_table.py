@@ -1,0 +1,135 @@
+"""``CartTableEnv``: the paper's cart-table model (Fig. 2) as a Gymnasium environment over the
+ZeroMQ remote API.
+
+- Observation (Section 3.2): ``(cos θ, sin θ, θ̇, x, ẋ)``; θ table tilt (rad, > 0 forward),
+  θ̇ (rad/s), x cart position along the top (m, 0 = middle), ẋ (m/s).
+- Action: the driving force of the cart's wheels, newtons, in ``[-f_max, f_max]`` (the scene's
+  ``force_limit``, read from the server), held for one 10 ms step.
+- Reward, Eq. (23): ``r = 1 / (θ² + 1)`` with θ in **radians** (the paper does not say; with
+  degrees the reward would fall off 3300× faster in θ², so radians is the natural reading).
+- Terminated: ``|θ| > 15°`` (Section 4.1) or the cart off the top (``|x| > L/2``; the paper's
+  "until the cart flies off the table"). Truncated: after ``max_episode_steps`` steps.
+- Tasks, named as in Section 4.1 and Fig. 7 (Algorithm 1 swaps them; the section is taken as
+  authoritative): ``task=1`` θ0 = 1°; ``task=2`` θ0 ~ U(−0.5°, 0.5°), drawn from the env's
+  seeded generator, so ``reset(seed=s)`` reproduces.
+
+One env step is one round trip: the scene's ``envStep@Table`` applies the force, the server runs
+exactly one pass and replies with the new state. With no ``address`` the env starts its own sim
+server process (stopped on ``close()``).
+"""
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+from ..remote_api import RemoteApiClient
+from ..server_process import SimServerProcess
+
+THETA_LIMIT_RAD = math.radians(15.0)  # Section 4.1
+TASK_INITIAL_ANGLE = {1: "fixed 1°", 2: "uniform in [-0.5°, 0.5°]"}
+DEFAULT_MAX_EPISODE_STEPS = 1000  # 10 s; the paper does not print it (runs set their own)
+
+
+def reward_from_theta(theta: float) -> float:
+    """Eq. (23), θ in rad."""
+    return 1.0 / (theta * theta + 1.0)
+
+
+def observation_from_state(state: list[float]) -> np.ndarray:
+    theta, theta_dot, x, x_dot = state
+    return np.array([math.cos(theta), math.sin(theta), theta_dot, x, x_dot], dtype=np.float32)
+
+
+class CartTableEnv(gym.Env):
+    metadata = {"render_modes": []}
+
+    def __init__(self, task: int = 1, address: str | None = None, engine: str = "pybullet",
+                 max_episode_steps: int | None = None, timeout_s: float = 5.0,
+                 remote: Any | None = None) -> None:
+        """``address``: a running server (``tcp://host:port``); None starts one with ``engine``.
+        ``remote``: an already connected client object with ``require('sim')`` (used for the
+        in-process comparison in ``reproduction``); overrides ``address``."""
+        if task not in TASK_INITIAL_ANGLE:
+            raise ValueError(f"task must be 1 (θ0 = 1°) or 2 (θ0 ~ U(-0.5°, 0.5°)), got {task!r}")
+        self.task = task
+        self.max_episode_steps = int(max_episode_steps or DEFAULT_MAX_EPISODE_STEPS)
+        self._server: SimServerProcess | None = None
+        if remote is None:
+            if address is None:
+                self._server = SimServerProcess(scene="cart_table", engine=engine)
+                address = self._server.address
+            remote = RemoteApiClient(address, timeout_s=timeout_s)
+        self.address = address or "in-process"
+        self.engine = engine
+        self._remote = remote
+        self.sim = remote.require("sim")
+        if self.sim.getStringParam(self.sim.stringparam_scene_name) != "cart_table":
+            self.sim.stopSimulation()
+            self.sim.loadScene("cart_table")
+        self.pivot = self.sim.getObject("/pivot")
+        self.slider = self.sim.getObject("/slider")
+        self.params: dict = self.sim.callScriptFunction("getParameters@Table", self.sim.scripttype_childscript)
+        self.dt: float = self.sim.getSimulationTimeStep()
+        f_max = float(self.params["force_limit"])
+        self.half_top = 0.5 * float(self.params["top_length"])
+        self.action_space = gym.spaces.Box(-f_max, f_max, shape=(1,), dtype=np.float32)
+        high = np.array([1.0, 1.0, np.inf, np.inf, np.inf], dtype=np.float32)
+        self.observation_space = gym.spaces.Box(-high, high, dtype=np.float32)
+        self._steps = 0
+        self._sim_time = 0.0
+        self._state = [0.0, 0.0, 0.0, 0.0]
+
+    # --- Gymnasium API ---------------------------------------------------------------------
+    def initial_angle(self) -> float:
+        """θ0 in rad for this episode (Section 4.1)."""
+        if self.task == 1:
+            return math.radians(1.0)
+        return math.radians(float(self.np_random.uniform(-0.5, 0.5)))
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        theta0 = float((options or {}).get("theta0", self.initial_angle()))
+        sim = self.sim
+        sim.stopSimulation()  # also clears stepping (spec 3.3): enable it again below
+        while sim.getSimulationState() != sim.simulation_stopped:
+            pass
+        # Algorithm 1: cart at the middle of the top, at rest; table at θ0.
+        sim.setJointPosition(self.pivot, theta0)
+        sim.setJointPosition(self.slider, 0.0)
+        sim.setJointTargetForce(self.slider, 0.0)
+        sim.setStepping(True)
+        sim.startSimulation()
+        self._state = list(sim.callScriptFunction("getState@Table", sim.scripttype_childscript))
+        self._steps = 0
+        self._sim_time = 0.0
+        return observation_from_state(self._state), {"theta0": theta0, "sim_time": 0.0}
+
+    def step(self, action):
+        force = float(np.clip(np.asarray(action, dtype=np.float64).reshape(-1)[0],
+                              self.action_space.low[0], self.action_space.high[0]))
+        self._state = list(self.sim.callScriptFunction("envStep@Table", self.sim.scripttype_childscript, force))
+        self._steps += 1
+        self._sim_time += self.dt
+        theta, _, x, _ = self._state
+        reward = reward_from_theta(theta)
+        terminated = abs(theta) > THETA_LIMIT_RAD or abs(x) > self.half_top
+        truncated = not terminated and self._steps >= self.max_episode_steps
+        info = {"sim_time": self._sim_time, "theta": theta, "x": x, "force": force}
+        return observation_from_state(self._state), reward, terminated, truncated, info
+
+    def close(self) -> None:
+        try:
+            if self._remote is not None:
+                try:
+                    self.sim.stopSimulation()
+                except Exception:
+                    pass  # the server may be gone already; closing must not fail
+                self._remote.close()
+        finally:
+            self._remote = None
+            if self._server is not None:
+                self._server.close()
+                self._server = None
