@@ -42,8 +42,9 @@ class CartTableParams:
     matrix [[M(z_c²+x²)+I_p, M z_c], [M z_c, M]] positive definite (determinant M(M x² + I_p))."""
 
     force_limit: float = 50.0
-    """|f| ≤ f_max (N) on the cart: enough for a discrete LQR to hold the table from 1° and ±0.5°
-    (it needs ≈ 25 N at most), small enough that a bang-bang policy can overshoot."""
+    """|f| ≤ f_max (N) on the cart: enough for the discrete LQR of client/controllers.py to hold
+    the table from 1° (briefly saturating, peak tilt ≈ 9°) and from ±0.5° (≈ 45 N at most);
+    small enough that the limit matters, so a policy must act early rather than hard."""
 
     rolling_resistance: float = 0.1
     """Viscous rolling resistance c (N·s/m) of the wheels on the top: the force -c ẋ along the top.
