@@ -1,0 +1,44 @@
+"""Shared fixtures: real sim server processes on free ports, stopped on success and failure."""
+from __future__ import annotations
+
+import pytest
+
+from client.remote_api import RemoteApiClient
+from client.server_process import SimServerProcess
+
+
+@pytest.fixture(scope="module")
+def reference_server():
+    """A real ``python -m sim_server`` process (cart-table, reference engine)."""
+    with SimServerProcess(scene="cart_table", engine="reference") as srv:
+        yield srv
+
+
+@pytest.fixture(scope="module")
+def pybullet_server():
+    with SimServerProcess(scene="cart_table", engine="pybullet") as srv:
+        yield srv
+
+
+@pytest.fixture
+def sim(reference_server):
+    """Our transport's ``sim`` namespace; the simulation is stopped again afterwards."""
+    client = RemoteApiClient(reference_server.address, timeout_s=5.0)
+    sim = client.require("sim")
+    sim.stopSimulation()
+    yield sim
+    sim.stopSimulation()
+    client.close()
+
+
+@pytest.fixture
+def official(reference_server):
+    """The unmodified PyPI client ``coppeliasim-zmqremoteapi-client`` (2.0.4)."""
+    from coppeliasim_zmqremoteapi_client import RemoteAPIClient
+
+    host, port = reference_server.address.rsplit("//", 1)[1].rsplit(":", 1)
+    client = RemoteAPIClient(host, int(port))
+    sim = client.require("sim")
+    sim.stopSimulation()
+    yield client, sim
+    sim.stopSimulation()
