@@ -1,0 +1,217 @@
+"""Engine-level tests of the cart-table scene: pybullet vs reference, Eq. (6), lifecycle, LQR.
+
+Agreement tolerance (pybullet vs reference, 1 s from 1°): 1e-3 rad and 1e-3 m. The reference is
+RK4 and converged to ~3e-11 (checked against a 4× finer step), so the gap is pybullet's
+semi-implicit Euler, first order in its 0.5 ms substep: measured ~2e-4 rad unforced and ~7e-4 rad
+with ±5 N steps (the tilt then reaches ~40°, far outside the env's ±15°).
+"""
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+import pytest
+from scipy.linalg import expm
+
+from client.controllers import CartTableLQR, linearized_model
+from sim_server.engines.base import JOINT_PRISMATIC, JOINT_REVOLUTE, OBJECT_JOINT, OBJECT_SHAPE, EngineError
+from sim_server.engines.registry import create_engine
+from sim_server.scenes.cart_table_params import CartTableParams
+from sim_server.scenes.cart_table_pybullet import PybulletCartTable
+from sim_server.scenes.cart_table_reference import ReferenceCartTable
+
+DT = 0.01  # s, the paper's step
+PIVOT, TABLE, SLIDER, CART = 0, 1, 2, 3
+TOL_THETA, TOL_X = 1e-3, 1e-3  # rad, m (see module docstring)
+FIFTEEN = math.radians(15.0)
+
+
+@pytest.fixture(params=["reference", "pybullet"])
+def engine(request):
+    e = create_engine(request.param, "cart_table")
+    yield e
+    e.close()
+
+
+def run(engine, theta0: float, forces, x0: float = 0.0) -> np.ndarray:
+    """States (θ, θ̇, x, ẋ) after each pass, force forces[k] during pass k; scene restored."""
+    engine.set_joint_position(PIVOT, theta0)
+    engine.set_joint_position(SLIDER, x0)
+    engine.start()
+    out = []
+    for f in forces:
+        engine.set_joint_target_force(SLIDER, f)
+        engine.step(DT)
+        out.append(engine.cart_table_state())
+    engine.stop()
+    return np.array(out)
+
+
+STEPS = [5.0] * 20 + [-5.0] * 20 + [5.0] * 20 + [-5.0] * 20 + [0.0] * 20  # N, 1 s
+
+
+@pytest.mark.parametrize("profile", ["zero", "steps"])
+def test_engines_agree_over_one_second(profile):
+    forces = [0.0] * 100 if profile == "zero" else STEPS
+    ref = run(ReferenceCartTable(), math.radians(1.0), forces)
+    pb_engine = PybulletCartTable()
+    pb = run(pb_engine, math.radians(1.0), forces)
+    err_theta = np.abs(pb[:, 0] - ref[:, 0]).max()
+    err_x = np.abs(pb[:, 2] - ref[:, 2]).max()
+    print(f"{profile}: max |Δθ| = {err_theta:.2e} rad, max |Δx| = {err_x:.2e} m")
+    assert err_theta < TOL_THETA and err_x < TOL_X
+    assert abs(ref[-1, 0]) > math.radians(5)  # the comparison covers a real fall, not rest
+
+
+def test_engines_agree_with_strong_rolling_resistance():
+    # Guards the viscous model in both engines (c = 2 N·s/m makes it matter).
+    prm = CartTableParams(rolling_resistance=2.0)
+    forces = [10.0] * 10 + [0.0] * 40
+    ref = run(ReferenceCartTable(params=prm), 0.02, forces)
+    pb = run(PybulletCartTable(params=prm), 0.02, forces)
+    free = run(ReferenceCartTable(), 0.02, forces)
+    assert np.abs(pb[:, 2] - ref[:, 2]).max() < TOL_X
+    assert np.abs(free[:, 2] - ref[:, 2]).max() > 10 * TOL_X
+
+
+def test_poses_and_velocities_agree():
+    ref, pb = ReferenceCartTable(), PybulletCartTable()
+    for e in (ref, pb):
+        e.set_joint_position(PIVOT, 0.1)
+        e.set_joint_position(SLIDER, 0.3)
+        e.start()
+        for _ in range(10):
+            e.step(DT)
+    # Same geometry: pybullet's poses equal the reference formulas at pybullet's own joint state
+    # (to its float-precision link poses), and the engines agree within the trajectory tolerance.
+    mirror = ReferenceCartTable()
+    mirror.state = pb.cart_table_state()
+    for h in range(4):
+        (p1, q1), (p2, q2), (p3, q3) = ref.get_object_pose(h), pb.get_object_pose(h), mirror.get_object_pose(h)
+        assert np.allclose(p2, p3, atol=1e-6) and np.allclose(q2, q3, atol=1e-6), h
+        assert np.allclose(p1, p2, atol=TOL_X) and np.allclose(q1, q2, atol=TOL_THETA), h
+    for h in (TABLE, CART):
+        (v2, w2), (v3, w3) = pb.get_object_velocity(h), mirror.get_object_velocity(h)
+        assert np.allclose(v2, v3, atol=1e-6) and np.allclose(w2, w3, atol=1e-6), h
+    # Geometry: the cart sits at R_y(θ)[x, 0, z_c] with the pivot at the origin.
+    theta, _, x, _ = ref.cart_table_state()
+    z_c = ref.params.z_c
+    expected = [x * math.cos(theta) + z_c * math.sin(theta), 0.0, -x * math.sin(theta) + z_c * math.cos(theta)]
+    assert np.allclose(ref.get_object_pose(CART)[0], expected, atol=1e-12)
+
+
+def test_objects_and_script_functions(engine):
+    objs = engine.objects()
+    assert [(o.alias, o.object_type, o.parent, o.joint_type) for o in objs] == [
+        ("pivot", OBJECT_JOINT, -1, JOINT_REVOLUTE),
+        ("Table", OBJECT_SHAPE, PIVOT, None),
+        ("slider", OBJECT_JOINT, TABLE, JOINT_PRISMATIC),
+        ("Cart", OBJECT_SHAPE, SLIDER, None),
+    ]
+    fns = engine.script_functions()
+    (params,) = fns["getParameters@Table"].call()
+    assert params["force_limit"] == 50.0 and params["z_c"] == 0.8 and len(params) == 9
+    env_step = fns["envStep@Table"]
+    assert env_step.advances
+    engine.set_joint_position(PIVOT, 0.01)
+    engine.start()
+    env_step.call(1e6)  # clipped to f_max
+    engine.step(DT)
+    (state,) = env_step.after()
+    assert engine.get_joint_force(SLIDER) == 50.0 and state[3] > 0.0
+    assert fns["getState@Table"].call() == [state]
+    with pytest.raises(EngineError):
+        env_step.call(float("nan"))
+    with pytest.raises(EngineError):
+        engine.set_joint_target_force(PIVOT, 1.0)  # passive
+    engine.stop()
+
+
+def test_linearized_eq6_near_upright():
+    """Both engines follow the linearized model (Eq. 6 with table inertia) for 0.1 s from 0.01°."""
+    prm = ReferenceCartTable().params.as_dict()
+    A, _ = linearized_model(prm)
+    s0 = np.array([math.radians(0.01), 0.0, 0.0, 0.0])
+    lin = np.array([expm(A * DT * (k + 1)) @ s0 for k in range(10)])
+    # Reference: the nonlinear terms are O(θ²) ~ 1e-8 relative. pybullet adds its first-order
+    # Euler error: measured 2e-4 (θ) and 5e-3 (x, which starts at rest and only follows θ).
+    pybullet_rtol = np.array([1e-3, 1e-3, 1e-2, 1e-3])
+    for e, rtol in ((ReferenceCartTable(), 1e-6), (PybulletCartTable(), pybullet_rtol)):
+        out = run(e, s0[0], [0.0] * 10)
+        err = (np.abs(out - lin) / np.abs(lin).max(axis=0)).max(axis=0)
+        print(f"{type(e).__name__}: max relative deviation from Eq. (6) (θ, θ̇, x, ẋ) = {err}")
+        assert np.all(err < rtol)
+
+
+def test_start_stop_restores_and_setters_set_next_start(engine):
+    engine.set_joint_position(PIVOT, 0.02)
+    engine.set_joint_position(SLIDER, -0.1)
+    engine.set_joint_target_force(SLIDER, 3.0)
+    engine.start()
+    for _ in range(20):
+        engine.step(DT)
+    engine.set_joint_target_force(SLIDER, -7.0)
+    engine.step(DT)
+    assert abs(engine.get_joint_position(PIVOT) - 0.02) > 1e-3
+    engine.stop()
+    assert engine.cart_table_state() == pytest.approx([0.02, 0.0, -0.1, 0.0], abs=1e-12)
+    assert engine.get_joint_target_force(SLIDER) == 3.0
+    # Set while stopped: the next run starts there, and two runs are identical.
+    engine.set_joint_position(PIVOT, -0.01)
+    first = run(engine, -0.01, [0.0] * 5)
+    second = run(engine, -0.01, [0.0] * 5)
+    assert np.array_equal(first, second)
+    assert engine.get_joint_position(PIVOT) == pytest.approx(-0.01, abs=1e-12)
+
+
+def episode(controller, theta0: float, seconds: float = 10.0) -> tuple[float | None, float, float]:
+    """Reference-engine episode: (fall time or None, max |θ| rad, max |f| N)."""
+    e = ReferenceCartTable()
+    half_top = e.params.top_length / 2
+    e.set_joint_position(PIVOT, theta0)
+    e.start()
+    max_theta = max_force = 0.0
+    for k in range(round(seconds / DT)):
+        f = controller.force(*e.cart_table_state()) if controller else 0.0
+        max_force = max(max_force, abs(f))
+        e.set_joint_target_force(SLIDER, f)
+        e.step(DT)
+        theta, _, x, _ = e.cart_table_state()
+        max_theta = max(max_theta, abs(theta))
+        if abs(theta) > FIFTEEN or abs(x) > half_top:
+            return (k + 1) * DT, max_theta, max_force
+    return None, max_theta, max_force
+
+
+@pytest.mark.parametrize("degrees", [1.0, 0.5, -0.5])
+def test_lqr_holds_ten_seconds(degrees):
+    e = ReferenceCartTable()
+    lqr = CartTableLQR(e.script_functions()["getParameters@Table"].call()[0], dt=DT)
+    fell, max_theta, max_force = episode(lqr, math.radians(degrees))
+    print(f"LQR from {degrees}°: held={fell is None}, max |θ| = {math.degrees(max_theta):.2f}°, max |f| = {max_force:.1f} N")
+    assert fell is None and max_force <= e.params.force_limit
+    # from_observation is the same law on (cos θ, sin θ, θ̇, x, ẋ)
+    s = (0.03, -0.2, 0.1, 0.4)
+    assert lqr.from_observation((math.cos(s[0]), math.sin(s[0]), *s[1:])) == pytest.approx(lqr.force(*s))
+
+
+@pytest.mark.parametrize("degrees,low,high", [(1.0, 0.9, 1.3), (0.5, 1.1, 1.5)])
+def test_zero_force_falls(degrees, low, high):
+    fell, _, _ = episode(None, math.radians(degrees))
+    print(f"zero force from {degrees}°: |θ| > 15° after {fell} s")
+    assert fell is not None and low < fell < high
+
+
+@pytest.mark.parametrize("name", ["reference", "pybullet"])
+def test_step_cost_report(name):
+    e = create_engine(name, "cart_table")
+    e.set_joint_position(PIVOT, 0.01)
+    e.start()
+    t0 = time.perf_counter()
+    for _ in range(300):
+        e.step(DT)
+    cost = (time.perf_counter() - t0) / 300 * 1e6
+    e.stop()
+    e.close()
+    print(f"{name} cart-table step: {cost:.1f} µs per {DT * 1e3:.0f} ms pass")
