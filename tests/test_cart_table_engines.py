@@ -215,3 +215,23 @@ def test_step_cost_report(name):
     e.stop()
     e.close()
     print(f"{name} cart-table step: {cost:.1f} µs per {DT * 1e3:.0f} ms pass")
+
+
+def test_external_wrenches_agree():
+    """add_force_and_torque (world force at the COM, torque) acts the same in both engines."""
+    outs = []
+    for e in (ReferenceCartTable(), PybulletCartTable(), ReferenceCartTable()):
+        e.set_joint_position(PIVOT, 0.01)
+        e.set_joint_position(SLIDER, 0.2)
+        e.start()
+        states = []
+        for k in range(50):
+            if k < 5 and len(outs) < 2:  # the third run is the unpushed control
+                e.add_force_and_torque(CART, [3.0, 0.0, -2.0], None)
+                e.add_force_and_torque(TABLE, [1.0, 0.0, 1.0], [0.0, 0.5, 0.0])
+            e.step(DT)
+            states.append(e.cart_table_state())
+        outs.append(np.array(states))
+    ref, pb, unpushed = outs
+    assert np.abs(pb[:, [0, 2]] - ref[:, [0, 2]]).max() < TOL_THETA
+    assert np.abs(unpushed[:, 0] - ref[:, 0]).max() > 0.1
