@@ -1,0 +1,307 @@
+"""The biped struck by a pendulum ball (Liu et al. 2021, Section 3.1, Fig. 3) in pybullet.
+
+Bodies: a flat ground plane; the biped of ``biped_model`` (floating base = pelvis) standing with
+both soles flat; the pendulum (fixed pivot behind the robot, light rod, iron ball).
+
+Control:
+
+* Legs (hip, knee, ankle pitch): stiff position control holding the standing posture (0 rad),
+  ``LEG_MAX_TORQUE`` each, so the legs act as one rigid body unless the ground lets go.
+* Waist pitch (alias ``waist``, + pitches the upper body forward): **velocity control**, target
+  clipped to ±``waist_max_velocity`` rad/s, motor torque up to ``waist_max_torque`` N·m. A
+  velocity target changes smoothly in position; stepping a stiff position target every 10 ms jerks
+  the servo and makes the feet slip (research notes, Section 4). Target 0 holds the waist still
+  ("locked"): that is the state before the hit and the "waist locked" baseline. pybullet's
+  velocity motor alone lets the joint creep (~2 mrad/s under the contact solver's residual), so
+  the servo integrates the commanded velocity into a reference angle q_ref (clipped to the joint
+  range) and asks for ω + ``WAIST_POSITION_GAIN`` · (q_ref − q): a velocity servo without drift.
+* Pendulum (alias ``pendulumJoint``): free; angle 0 hangs down, the release angle
+  90° + α puts the rod α above horizontal behind the robot (Fig. 3a).
+
+Force/torque sensors (aliases ``leftFootSensor``, ``rightFootSensor``): a fixed joint between the
+ankle block (above) and the sole plate (below), at height d = ``sensor_height`` above the ground.
+``read_force_sensor`` returns the wrench the sole exerts on the ankle block, i.e. the ground
+reaction as it reaches the robot above the sensor: force (N) and moment (N·m) about the sensor
+origin, in the sensor frame (x forward, y left, z up while the foot is flat). Standing, f_z > 0 is
+the weight the foot carries. That is the convention of Eqs. (1)–(2). From pybullet's joint
+reaction (the wrench the parent exerts on the child, in the child's frame, moment about the
+child's centre of mass; research notes Section 4) it is: negate, and move the moment from the
+sole's COM to the sensor origin. The sensor joint is fixed, so no motor torque is missing, and
+with the base class's explicit substeps (``numSubSteps`` = 0) nothing is scaled by the substeps.
+
+Hit detection: after every pass, a contact between the ball and the torso sets the int32 signal
+``ballHit`` = 1 (from that pass on), and float signals ``ballHitTime`` (s, simulation time of that
+pass's end) and ``ballHitSpeed`` (m/s, the ball's speed at the end of the pass before: the impact
+speed). ``ballHit`` is 0 from each start until then.
+
+Script functions (``sim.callScriptFunction('name@Robot', ...)``):
+
+* ``setParameter@Robot(name, value)`` (stopped only) and ``getParameters@Robot()`` -> dict:
+  ``ball_mass`` (kg; 0 = no ball: the pendulum is held at its release angle),
+  ``release_angle_deg`` (° above horizontal), ``waist_max_velocity`` (rad/s),
+  ``waist_max_torque`` (N·m), plus read-only dimensions the client may need.
+* ``envStep@Robot(waist_velocity)``: set the waist velocity target (rad/s, clipped), run one pass
+  (``advances``), reply the observation dict of ``getObservation@Robot``.
+* ``getObservation@Robot()`` -> dict: ``t`` (s), ``hit`` (0/1), ``fL``/``tL``/``fR``/``tR``
+  (sensor wrenches as read_force_sensor), ``pL``/``pR`` (sensor world positions, m),
+  ``waist`` ([angle rad, velocity rad/s]), ``pelvisQuat`` ([qx, qy, qz, qw]).
+* ``getContactCoP@Robot()`` -> [x, y, f_n]: the centre of pressure of the feet's ground contact
+  points (world m) and their total normal force (N), straight from pybullet's contact solver.
+  For tests: an independent check of the ZMP of Eqs. (1)–(4).
+"""
+from __future__ import annotations
+
+import math
+import os
+import tempfile
+
+import pybullet as p
+
+from ..engines.base import (
+    OBJECT_FORCE_SENSOR,
+    EngineError,
+    SceneObject,
+    ScriptFunction,
+    SignalStore,
+)
+from ..engines.pybullet_base import PASSIVE, POSITION, VELOCITY, PybulletEngine, _Entry
+from . import biped_model as bm
+
+LEG_MAX_TORQUE = 3000.0  # N·m: stiff enough that the legs do not visibly yield under the impact
+FRICTION = 1.0  # sole–ground Coulomb coefficient (rubber on floor); no slip in this task
+WAIST_POSITION_GAIN = 10.0  # 1/s: removes creep within ~0.1 s, far below the 100 Hz pass rate
+SOLVER_ITERATIONS = 50  # contact accuracy: the CoP check and the 2 % weight test need it
+
+DEFAULT_PARAMETERS = {
+    "ball_mass": 5.0,  # kg
+    "release_angle_deg": 30.0,  # Fig. 3a
+    "waist_max_velocity": 2.0,  # rad/s: ASIMO-class hip speed; enough to save the robot
+    "waist_max_torque": 500.0,  # N·m: never binding at |ω| ≤ 2 rad/s except at a step change
+}
+
+
+class PybulletBiped(PybulletEngine):
+    """ASIMO-like biped + pendulum; aliases as in the module doc."""
+
+    scene_name = "biped"
+    substeps = 10  # 1 ms contact steps: stable stance with 50 solver iterations
+
+    def __init__(self, signals: SignalStore | None = None,
+                 robot: bm.BipedDimensions = bm.BipedDimensions(),
+                 pendulum: bm.PendulumDimensions = bm.PendulumDimensions()) -> None:
+        self.robot_dims, self.pendulum_dims = robot, pendulum
+        self.parameters = dict(DEFAULT_PARAMETERS)
+        self._running = False
+        self._time = 0.0
+        self._ball_speed = 0.0
+        self._waist_ref = 0.0  # rad, integrated waist velocity command
+        super().__init__(signals)
+        self._reset_signals()
+
+    # --- construction ------------------------------------------------------------------------
+    def _load(self, urdf: str, position, fixed: bool) -> int:
+        fd, path = tempfile.mkstemp(suffix=".urdf")
+        try:
+            with os.fdopen(fd, "w") as f:
+                f.write(urdf)
+            # Inertia from the file: pybullet would otherwise derive it from collision shapes,
+            # and the ankle blocks have none on purpose.
+            return p.loadURDF(path, position, useFixedBase=fixed,
+                              flags=p.URDF_USE_INERTIA_FROM_FILE, physicsClientId=self.client)
+        finally:
+            os.unlink(path)
+
+    def build(self) -> None:
+        cid, d = self.client, self.robot_dims
+        p.setPhysicsEngineParameter(numSolverIterations=SOLVER_ITERATIONS, physicsClientId=cid)
+        self.plane = p.createMultiBody(
+            0.0, p.createCollisionShape(p.GEOM_PLANE, physicsClientId=cid), physicsClientId=cid
+        )
+        self.body = self._load(bm.biped_urdf(d), [0.0, 0.0, d.hip_height], fixed=False)
+        self.pend = self._load(bm.pendulum_urdf(self.pendulum_dims), self.pendulum_dims.pivot(d), fixed=True)
+        self.joint_index = {
+            p.getJointInfo(self.body, j, physicsClientId=cid)[1].decode(): j
+            for j in range(p.getNumJoints(self.body, physicsClientId=cid))
+        }
+        p.changeDynamics(self.plane, -1, lateralFriction=FRICTION, physicsClientId=cid)
+        for link in range(-1, p.getNumJoints(self.body, physicsClientId=cid)):
+            # No artificial damping: the fall and the impact are the physics under study.
+            p.changeDynamics(self.body, link, lateralFriction=FRICTION, linearDamping=0.0,
+                             angularDamping=0.0, physicsClientId=cid)
+        for link in (-1, 0, 1):
+            p.changeDynamics(self.pend, link, linearDamping=0.0, angularDamping=0.0, physicsClientId=cid)
+        # Object tree, parents before children (CoppeliaSim-like aliases).
+        j = self.joint_index
+        self.pelvis = self.add_shape("Pelvis", self.body, -1)
+        self.waist = self.add_joint("waist", self.body, j["waist"], parent=self.pelvis,
+                                    mode=VELOCITY, max_force=self.parameters["waist_max_torque"])
+        self.torso = self.add_shape("Torso", self.body, j["waist"], parent=self.waist)
+        self.sensors: dict[str, int] = {}
+        for side in ("left", "right"):
+            parent = self.pelvis
+            for name, child in (("hip", "Thigh"), ("knee", "Shank"), ("ankle", "AnkleBlock")):
+                jh = self.add_joint(f"{side}{name.capitalize()}", self.body, j[f"{side}_{name}"],
+                                    parent=parent, mode=POSITION, max_force=LEG_MAX_TORQUE)
+                parent = self.add_shape(f"{side}{child}", self.body, j[f"{side}_{name}"], parent=jh)
+            sole_link = j[f"{side}_{bm.SENSOR_JOINT}"]
+            p.enableJointForceTorqueSensor(self.body, sole_link, True, physicsClientId=cid)
+            sh = len(self._entries)
+            self._register(_Entry(SceneObject(sh, f"{side}FootSensor", OBJECT_FORCE_SENSOR, parent),
+                                  self.body, sole_link))
+            self.sensors[side] = sh
+            self.add_shape(f"{side}Sole", self.body, sole_link, parent=sh)
+        self.pivot = self.add_shape("PendulumPivot", self.pend, -1)
+        self.pendulum_joint = self.add_joint("pendulumJoint", self.pend, 0, parent=self.pivot, mode=PASSIVE)
+        rod = self.add_shape("PendulumRod", self.pend, 0, parent=self.pendulum_joint)
+        self.ball = self.add_shape("Ball", self.pend, 1, parent=rod)
+        self._sole_com = {
+            s: p.getDynamicsInfo(self.body, self._entries[h].index, physicsClientId=cid)[3]
+            for s, h in self.sensors.items()
+        }
+        self._apply_ball()
+
+    # --- parameters -------------------------------------------------------------------------
+    def _apply_ball(self) -> None:
+        """Ball mass (solid-sphere inertia of the fixed radius) and the release angle."""
+        cid, m = self.client, float(self.parameters["ball_mass"])
+        r = self.pendulum_dims.ball_radius
+        q0 = bm.release_joint_angle(float(self.parameters["release_angle_deg"]))
+        p.resetJointState(self.pend, 0, q0, 0.0, physicsClientId=cid)
+        if m > 0.0:
+            inertia = 0.4 * m * r * r
+            p.changeDynamics(self.pend, 1, mass=m, localInertiaDiagonal=[inertia] * 3, physicsClientId=cid)
+            p.setJointMotorControl2(self.pend, 0, p.VELOCITY_CONTROL, force=0.0, physicsClientId=cid)
+        else:
+            # No ball: hold the pendulum where it is released, so nothing ever strikes.
+            p.setJointMotorControl2(self.pend, 0, p.VELOCITY_CONTROL, targetVelocity=0.0,
+                                    force=1e4, physicsClientId=cid)
+
+    def set_parameter(self, name: str, value: float) -> list:
+        if self._running:
+            raise EngineError("biped parameters can only be set while the simulation is stopped.")
+        if name not in self.parameters:
+            raise EngineError(f"unknown biped parameter {name!r} (known: {', '.join(self.parameters)}).")
+        value = float(value)
+        if not math.isfinite(value) or (name != "release_angle_deg" and value < 0.0):
+            raise EngineError(f"invalid value {value!r} for {name}.")
+        self.parameters[name] = value
+        if name in ("ball_mass", "release_angle_deg"):
+            self._apply_ball()
+        elif name == "waist_max_torque":
+            self.set_joint_target_force(self.waist, value)
+        return [1]
+
+    def parameters_dict(self) -> dict:
+        d, pd = self.robot_dims, self.pendulum_dims
+        return {
+            **self.parameters,
+            "sensor_height": d.sensor_height,
+            "foot_length": d.foot_length,
+            "foot_width": d.foot_width,
+            "total_mass": d.total_mass,
+            "mass_above_sensors": d.total_mass - 2 * d.sole_mass,
+            "waist_lower": d.waist_lower,
+            "waist_upper": d.waist_upper,
+            "rod_length": pd.rod_length,
+            "ball_radius": pd.ball_radius,
+            "impact_speed_ideal": bm.impact_speed(pd.rod_length, self.parameters["release_angle_deg"]),
+            "release_height": bm.release_height(pd.rod_length, self.parameters["release_angle_deg"]),
+        }
+
+    # --- lifecycle ----------------------------------------------------------------------------
+    def _reset_signals(self) -> None:
+        self.signals.int32["ballHit"] = 0
+        self.signals.float.pop("ballHitTime", None)
+        self.signals.float.pop("ballHitSpeed", None)
+
+    def start(self) -> None:
+        super().start()
+        self._running, self._time, self._ball_speed = True, 0.0, 0.0
+        self._waist_ref = self.get_joint_position(self.waist)
+        self._reset_signals()
+
+    def stop(self) -> None:
+        super().stop()
+        self._running, self._time = False, 0.0
+        self._apply_ball()  # the restored world keeps the pendulum lock state of the parameters
+        self._reset_signals()
+
+    def _servo_waist(self, dt: float) -> None:
+        """Velocity servo with position correction (module doc), aimed at the pass's midpoint."""
+        e = self._entries[self.waist]
+        d = self.robot_dims
+        w = e.target_velocity
+        ref_mid = min(d.waist_upper, max(d.waist_lower, self._waist_ref + 0.5 * w * dt))
+        self._waist_ref = min(d.waist_upper, max(d.waist_lower, self._waist_ref + w * dt))
+        q = self.get_joint_position(self.waist)
+        p.setJointMotorControl2(e.body, e.index, p.VELOCITY_CONTROL,
+                                targetVelocity=w + WAIST_POSITION_GAIN * (ref_mid - q),
+                                force=e.max_force, physicsClientId=self.client)
+
+    def step(self, dt: float) -> None:
+        self._servo_waist(dt)
+        super().step(dt)
+        self._time += dt
+        if not self.signals.int32.get("ballHit"):
+            torso_link = self._entries[self.torso].index
+            if p.getContactPoints(self.pend, self.body, 1, torso_link, physicsClientId=self.client):
+                self.signals.int32["ballHit"] = 1
+                self.signals.float["ballHitTime"] = self._time
+                self.signals.float["ballHitSpeed"] = self._ball_speed
+            else:
+                self._ball_speed = abs(self.get_joint_velocity(self.pendulum_joint)) * self.pendulum_dims.rod_length
+
+    # --- sensors --------------------------------------------------------------------------------
+    def read_force_sensor(self, handle: int) -> tuple[list[float], list[float]]:
+        e = self._entry(handle)
+        if e.obj.object_type != OBJECT_FORCE_SENSOR:
+            raise EngineError("object is not a force sensor.")
+        fx, fy, fz, mx, my, mz = p.getJointState(e.body, e.index, physicsClientId=self.client)[2]
+        cx, cy, cz = self._sole_com["left" if handle == self.sensors["left"] else "right"]
+        # Moment about the sensor origin = moment about the sole COM + c × F (c: COM in the
+        # sensor frame); then negate: we want the sole's action on the ankle block.
+        mx += cy * fz - cz * fy
+        my += cz * fx - cx * fz
+        mz += cx * fy - cy * fx
+        return [-fx, -fy, -fz], [-mx, -my, -mz]
+
+    def contact_cop(self) -> list[float]:
+        """[x, y, Σf_n] of the soles' contact points with the ground (world, m and N)."""
+        pts = p.getContactPoints(self.body, self.plane, physicsClientId=self.client)
+        fn = sum(c[9] for c in pts)
+        if fn <= 0.0:
+            return [math.nan, math.nan, 0.0]
+        x = sum(c[6][0] * c[9] for c in pts) / fn  # c[6]: point on the plane (B)
+        y = sum(c[6][1] * c[9] for c in pts) / fn
+        return [x, y, fn]
+
+    def observation(self) -> dict:
+        fl, tl = self.read_force_sensor(self.sensors["left"])
+        fr, tr = self.read_force_sensor(self.sensors["right"])
+        return {
+            "t": self._time,
+            "hit": int(self.signals.int32.get("ballHit", 0)),
+            "fL": fl, "tL": tl, "fR": fr, "tR": tr,
+            "pL": self.get_object_pose(self.sensors["left"])[0],
+            "pR": self.get_object_pose(self.sensors["right"])[0],
+            "waist": [self.get_joint_position(self.waist), self.get_joint_velocity(self.waist)],
+            "pelvisQuat": self.get_object_pose(self.pelvis)[1],
+        }
+
+    # --- script functions -----------------------------------------------------------------------
+    def _env_step(self, *args: object) -> list:
+        if len(args) != 1:
+            raise EngineError("envStep expects one argument: the waist velocity target (rad/s).")
+        w_max = self.parameters["waist_max_velocity"]
+        self.set_joint_target_velocity(self.waist, max(-w_max, min(w_max, float(args[0]))))
+        return []
+
+    def script_functions(self) -> dict[str, ScriptFunction]:
+        return {
+            "setParameter@Robot": ScriptFunction(call=lambda name, value: self.set_parameter(str(name), value)),
+            "getParameters@Robot": ScriptFunction(call=lambda *a: [self.parameters_dict()]),
+            "getObservation@Robot": ScriptFunction(call=lambda *a: [self.observation()]),
+            "getContactCoP@Robot": ScriptFunction(call=lambda *a: [self.contact_cop()]),
+            "envStep@Robot": ScriptFunction(call=self._env_step, advances=True,
+                                            after=lambda: [self.observation()]),
+        }
