@@ -1,0 +1,121 @@
+"""Protocol overhead, measured side by side in one run (medians over interleaved rounds).
+
+- raw pyzmq REQ/REP round trip to an echo process (the floor: this VM's wake-up cost);
+- ``sim.getSimulationTime`` through our transport and through the official PyPI client;
+- an env step as several remote calls (force, step, four joint reads) vs one
+  ``callScriptFunction('envStep@Table', ...)``;
+- the engine stepped in-process (no protocol at all).
+Targets (issue 2): the server adds ≤ 30 µs per call over the raw round trip; a one-call env step
+costs ≤ 1.3× a raw round trip.
+"""
+from __future__ import annotations
+
+import statistics
+import subprocess
+import sys
+import time
+
+import cbor2
+import zmq
+
+from client.remote_api import RemoteApiClient
+from client.server_process import SimServerProcess
+
+ECHO = """
+import sys, zmq
+s = zmq.Context.instance().socket(zmq.REP); port = s.bind_to_random_port('tcp://127.0.0.1')
+print(port, flush=True)
+while True:
+    m = s.recv()
+    if m == b'quit': s.send(b''); break
+    s.send(m)
+"""
+
+
+def _time_per_call(fn, n: int) -> float:
+    t0 = time.perf_counter()
+    for _ in range(n):
+        fn()
+    return (time.perf_counter() - t0) / n * 1e6
+
+
+def measure(rounds: int = 7, n: int = 400, engine: str = "pybullet") -> dict[str, float]:
+    echo = subprocess.Popen([sys.executable, "-c", ECHO], stdout=subprocess.PIPE, text=True)
+    srv = SimServerProcess(scene="cart_table", engine=engine)
+    try:
+        port = int(echo.stdout.readline())
+        raw = zmq.Context.instance().socket(zmq.REQ)
+        raw.connect(f"tcp://127.0.0.1:{port}")
+        msg = cbor2.dumps({"func": "sim.getSimulationTime", "args": [], "argsL": 0, "uuid": "x" * 36})
+
+        def raw_rt():
+            raw.send(msg)
+            raw.recv()
+
+        ours = RemoteApiClient(srv.address)
+        sim = ours.require("sim")
+        from coppeliasim_zmqremoteapi_client import RemoteAPIClient
+        host, p = srv.address.rsplit("//", 1)[1].rsplit(":", 1)
+        off = RemoteAPIClient(host, int(p))
+        osim = off.require("sim")
+        pivot, slider = sim.getObject("/pivot"), sim.getObject("/slider")
+        sim.setStepping(True)
+        sim.startSimulation()
+
+        def multi_call_step():
+            sim.setJointTargetForce(slider, 1.0)
+            sim.step()
+            sim.getJointPosition(pivot), sim.getJointVelocity(pivot)
+            sim.getJointPosition(slider), sim.getJointVelocity(slider)
+
+        def one_call_step():
+            sim.callScriptFunction("envStep@Table", 1, 1.0)
+
+        cases = {"raw pyzmq round trip": raw_rt,
+                 "getSimulationTime (our transport)": sim.getSimulationTime,
+                 "getSimulationTime (official client)": osim.getSimulationTime,
+                 "env step, 6 calls": multi_call_step,
+                 "env step, 1 callScriptFunction": one_call_step}
+        samples: dict[str, list[float]] = {k: [] for k in cases}
+        for _ in range(rounds):
+            for name, fn in cases.items():
+                if "env step" in name:
+                    sim.stopSimulation(); sim.setStepping(True); sim.startSimulation()
+                samples[name].append(_time_per_call(fn, n))
+        sim.stopSimulation()
+        raw.send(b"quit"); raw.recv(); raw.close(0)
+        ours.close()
+    finally:
+        srv.close()
+        echo.wait(timeout=5) if echo.poll() is None else None
+        if echo.poll() is None:
+            echo.kill()
+    out = {k: statistics.median(v) for k, v in samples.items()}
+    # in-process engine step, for scale
+    from sim_server.engines.registry import create_engine
+    eng = create_engine(engine, "cart_table")
+    eng.start()
+    out[f"engine step in-process ({engine})"] = statistics.median(
+        _time_per_call(lambda: eng.step(0.01), 2000) for _ in range(rounds))
+    eng.close()
+    return out
+
+
+def main() -> None:
+    res = measure()
+    raw = res["raw pyzmq round trip"]
+    print("\n== protocol (µs per call, medians; ratios against the raw pyzmq round trip) ==")
+    for name, us in res.items():
+        print(f"  {name:<42}{us:9.1f} µs   {us / raw:5.2f}×")
+    added = res["getSimulationTime (our transport)"] - raw
+    one = res["env step, 1 callScriptFunction"] / raw
+    print(f"  server adds {added:.1f} µs per call over raw (target ≤ 30 µs): "
+          f"{'OK' if added <= 30 else 'MISSED'}")
+    print(f"  one-call env step = {one:.2f}× raw round trip (target ≤ 1.3×): "
+          f"{'OK' if one <= 1.3 else 'MISSED'}")
+    print(f"  6-call env step / 1-call env step = "
+          f"{res['env step, 6 calls'] / res['env step, 1 callScriptFunction']:.2f}×")
+
+
+if __name__ == "__main__":
+    main()
