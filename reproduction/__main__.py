@@ -1,0 +1,101 @@
+"""`python -m reproduction figure-9` etc.: runs what is missing, draws the figure, writes its diff.
+
+Settings come from flags or, for make, the environment: SCALE=paper|smoke, JOBS=N,
+SIM=tcp://host:port,... (servers already running; one job per server), ENGINE.
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import time
+from pathlib import Path
+
+from . import diff, figures, pipeline, reference, runs
+
+TARGETS = {  # target -> (run group, figures drawn)
+    "figure-9": ("cart-table", ["9"]),
+    "figure-10": ("cart-table", ["10"]),
+    "figure-11": ("cart-table", ["11"]),
+    "figures-cart-table": ("cart-table", ["9", "10", "11"]),
+    "figure-13": ("biped", ["13"]),
+    "figure-14": ("biped", ["14"]),
+    "runs-cart-table": ("cart-table", []),
+    "runs-biped": ("biped", []),
+}
+DRAW = {"9": figures.figure_9, "10": figures.figure_10, "11": figures.figure_11,
+        "13": figures.figure_13, "14": figures.figure_14}
+
+
+def _csv(value: str | None, cast=str) -> list | None:
+    return [cast(v) for v in value.split(",") if v.strip()] if value else None
+
+
+def parse(argv: list[str] | None = None) -> argparse.Namespace:
+    env = os.environ
+    p = argparse.ArgumentParser(prog="python -m reproduction", description=__doc__)
+    p.add_argument("target", choices=sorted(TARGETS))
+    p.add_argument("--scale", default=env.get("SCALE") or "paper", choices=["paper", "smoke"])
+    p.add_argument("--jobs", type=int, default=int(env["JOBS"]) if env.get("JOBS") else None,
+                   help="parallel jobs (default: cores; with --sim: number of servers)")
+    p.add_argument("--sim", default=env.get("SIM") or None,
+                   help="comma-separated tcp:// addresses of running sim servers")
+    p.add_argument("--engine", default=env.get("ENGINE") or None)
+    p.add_argument("--root", type=Path, default=None, help="results directory (default results/)")
+    p.add_argument("--algos", default=None, help="only these algorithms (comma-separated)")
+    p.add_argument("--seeds", default=None, help="only these seeds (comma-separated)")
+    p.add_argument("--no-run", action="store_true", help="draw from the runs already on disk")
+    p.add_argument("--no-progress", action="store_true")
+    # Development hook: a stand-in trainer with the same CLI, while client.train is written.
+    p.add_argument("--train-module", default=env.get("REPRO_TRAIN_MODULE", "client.train"),
+                   help=argparse.SUPPRESS)
+    return p.parse_args(argv)
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parse(argv)
+    group, wanted = TARGETS[args.target]
+    root = runs.scale_root(args.scale, args.root)
+    sims = _csv(args.sim)
+    specs = runs.specs(group, args.scale, _csv(args.algos), _csv(args.seeds, int))
+    t0 = time.monotonic()
+    if not args.no_run:
+        try:
+            report = pipeline.run_all(root, specs, jobs=args.jobs, sims=sims, engine=args.engine,
+                                      train_module=args.train_module,
+                                      progress=not args.no_progress)
+        except pipeline.PipelineError as exc:
+            print(f"pipeline failed: {exc}", file=sys.stderr)
+            return 1
+        except KeyboardInterrupt:
+            print("pipeline interrupted; run the same command again to resume", file=sys.stderr)
+            return 130
+        print(f"runs: {len(report['reused'])} reused, {len(report['resumed'])} resumed, "
+              f"{len(report['ran'])} run, in {time.monotonic() - t0:.1f} s", flush=True)
+    if not wanted:
+        return 0
+    df = runs.load_episodes(root, specs)
+    gone = runs.missing(root, specs)
+    header = [f"scale: {args.scale}; runs under `{root / 'runs'}`",
+              f"complete runs: {len(specs) - len(gone)} of {len(specs)}"
+              + (f" (missing: {', '.join(s.name for s in gone)})" if gone else ""),
+              "episodes × max steps per run: " + ", ".join(
+                  sorted({f"{s.algo} {s.episodes}×{s.max_steps}" for s in specs}))]
+    ref = None
+    if group == "cart-table" and {"9", "10"} & set(wanted):
+        steps = {}
+        for s in specs:
+            steps[s.task] = max(steps.get(s.task, 0), s.max_steps)
+        ref, note = reference.reference_scores(root, steps, sims[0] if sims else None)
+        header.append(note)
+        print(note)
+    for fig in wanted:
+        draw = DRAW[fig]
+        png = draw(df, root, ref) if fig in ("9", "10") else draw(df, root)
+        md = diff.write_diff(fig, df, root, header)
+        print(f"figure {fig}: {png} ({png.with_suffix('.csv').name}), diff {md}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,197 @@
+"""Run every training job a figure needs: reuse finished runs, resume cut-off ones, run the rest.
+
+Each job is one `python -m client.train` subprocess. By default it starts its own sim server
+(embedded, on a free port), so JOBS jobs run side by side. With SIM=a,b,c the jobs go to
+servers that are already running, one job per server at a time: a server serves one
+client, and two trainers stepping the same scene would corrupt each other's episodes.
+
+Each job runs in its own process group so that stopping it also stops the sim server it
+started; on Ctrl-C, SIGTERM or a failed job, every group is stopped before we return.
+"""
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from tqdm import tqdm
+
+from .runs import REPO, RunSpec, read_meta, run_dir
+
+EXIT_SERVER_DIED = 3  # client.train's contract
+MAX_SERVER_RETRIES = 2
+GRACE_S = 10.0  # how long a stopped trainer gets to write its checkpoint and run.json
+
+
+class PipelineError(RuntimeError):
+    pass
+
+
+@dataclass
+class _Job:
+    spec: RunSpec
+    resume: bool
+    sim: str | None
+    proc: subprocess.Popen
+    log: Path
+    started: float = field(default_factory=time.monotonic)
+
+
+def plan(root: Path, run_specs: list[RunSpec]) -> tuple[list[RunSpec], list[RunSpec], list[RunSpec]]:
+    """Split runs into (reuse, resume, fresh) from what their run.json says."""
+    reuse, resume, fresh = [], [], []
+    for spec in run_specs:
+        meta = read_meta(run_dir(root, spec.task, spec.algo, spec.seed))
+        if meta is None:
+            fresh.append(spec)
+        elif meta.get("status") == "complete":
+            reuse.append(spec)
+        else:  # running (killed hard), interrupted, server-died: a checkpoint may exist
+            resume.append(spec)
+    return reuse, resume, fresh
+
+
+def train_command(spec: RunSpec, out: Path, sim: str | None, resume: bool,
+                  engine: str | None = None, module: str = "client.train") -> list[str]:
+    cmd = [sys.executable, "-m", module, "--algo", spec.algo, "--task", spec.task,
+           "--seed", str(spec.seed), "--episodes", str(spec.episodes),
+           "--max-episode-steps", str(spec.max_steps), "--out", str(out), "--no-progress"]
+    if sim:
+        cmd += ["--sim", sim]
+    if engine:
+        cmd += ["--engine", engine]
+    if resume:
+        cmd.append("--resume")
+    return cmd
+
+
+def _child_env() -> dict[str, str]:
+    # One thread per trainer: the nets are tiny (single-threaded TF is fastest for them, see
+    # research notes §3) and JOBS already uses the cores; oversubscribing only adds switching.
+    env = dict(os.environ)
+    env.setdefault("OMP_NUM_THREADS", "1")
+    env.setdefault("TF_NUM_INTRAOP_THREADS", "1")
+    env.setdefault("TF_NUM_INTEROP_THREADS", "1")
+    env.setdefault("TF_CPP_MIN_LOG_LEVEL", "2")
+    env["PYTHONPATH"] = os.pathsep.join(p for p in (str(REPO), env.get("PYTHONPATH")) if p)
+    return env
+
+
+def _stop(jobs: list[_Job]) -> None:
+    """SIGINT first (the trainer saves a checkpoint and marks itself interrupted), then force."""
+    for job in jobs:
+        if job.proc.poll() is None:
+            _signal_group(job.proc, signal.SIGINT)
+    deadline = time.monotonic() + GRACE_S
+    for job in jobs:
+        try:
+            job.proc.wait(timeout=max(0.0, deadline - time.monotonic()))
+        except subprocess.TimeoutExpired:
+            pass
+    for job in jobs:
+        # The group may outlive its leader (an embedded server), so always sweep it.
+        _signal_group(job.proc, signal.SIGKILL)
+        job.proc.wait()
+
+
+def _signal_group(proc: subprocess.Popen, sig: int) -> None:
+    try:
+        os.killpg(proc.pid, sig)
+    except (ProcessLookupError, PermissionError):
+        pass
+
+
+def _tail(path: Path, n: int = 25) -> str:
+    try:
+        return "\n".join(path.read_text(errors="replace").splitlines()[-n:])
+    except FileNotFoundError:
+        return "(no log)"
+
+
+def run_all(root: Path, run_specs: list[RunSpec], jobs: int | None = None,
+            sims: list[str] | None = None, engine: str | None = None,
+            train_module: str = "client.train", progress: bool = True) -> dict[str, list[str]]:
+    """Bring every run in `run_specs` to status complete. Returns what was reused/resumed/run.
+
+    Raises PipelineError if a run fails (after stopping every other job).
+    """
+    root = Path(root)
+    reuse, resume, fresh = plan(root, run_specs)
+    todo = [(s, True) for s in resume] + [(s, False) for s in fresh]
+    sims = list(sims or [])
+    if sims:
+        # One job per server at a time; JOBS can only lower that.
+        slots: list[str | None] = sims[: jobs] if jobs else sims
+    else:
+        slots = [None] * max(1, jobs or os.cpu_count() or 1)
+    free = list(slots)
+    running: list[_Job] = []
+    retries: dict[str, int] = {}
+    report = {"reused": [s.name for s in reuse], "resumed": [], "ran": []}
+    logs = root / "logs"
+    logs.mkdir(parents=True, exist_ok=True)
+    bar = tqdm(total=len(run_specs), initial=len(reuse), unit="run", desc="runs",
+               disable=not progress, dynamic_ncols=True)
+    say = bar.write if progress else (lambda m: print(m, flush=True))
+    if reuse:
+        say(f"reusing {len(reuse)} finished run(s) under {root / 'runs'}")
+
+    def sigterm(_signo, _frame):  # make `kill` of the pipeline stop its children too
+        raise KeyboardInterrupt
+    previous = signal.signal(signal.SIGTERM, sigterm)
+    try:
+        while todo or running:
+            while todo and free:
+                spec, res = todo.pop(0)
+                sim = free.pop(0)
+                out = run_dir(root, spec.task, spec.algo, spec.seed)
+                out.mkdir(parents=True, exist_ok=True)
+                log = logs / f"{spec.task}-{spec.algo}-seed{spec.seed}.log"
+                with open(log, "a") as fh:
+                    fh.write(f"\n=== {time.strftime('%F %T')} {'resume' if res else 'start'}\n")
+                    fh.flush()
+                    proc = subprocess.Popen(
+                        train_command(spec, out, sim, res, engine, train_module),
+                        stdout=fh, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
+                        cwd=REPO, env=_child_env(), start_new_session=True)
+                running.append(_Job(spec, res, sim, proc, log))
+                say(f"{'resume' if res else 'start '} {spec.name}" + (f" on {sim}" if sim else ""))
+            time.sleep(0.1)
+            for job in [j for j in running if j.proc.poll() is not None]:
+                running.remove(job)
+                _signal_group(job.proc, signal.SIGKILL)  # reap an orphaned embedded server
+                rc = job.proc.returncode
+                status = (read_meta(run_dir(root, job.spec.task, job.spec.algo, job.spec.seed))
+                          or {}).get("status")
+                if rc == 0 and status == "complete":
+                    free.append(job.sim)
+                    report["resumed" if job.resume else "ran"].append(job.spec.name)
+                    bar.update(1)
+                    say(f"done   {job.spec.name} in {time.monotonic() - job.started:.1f} s")
+                elif rc == EXIT_SERVER_DIED and retries.get(job.spec.name, 0) < MAX_SERVER_RETRIES:
+                    retries[job.spec.name] = retries.get(job.spec.name, 0) + 1
+                    todo.insert(0, (job.spec, True))
+                    if job.sim is None:
+                        free.append(None)
+                        say(f"server died under {job.spec.name}; resuming it")
+                    else:
+                        # A remote server that died will not come back by itself: stop using it.
+                        say(f"server {job.sim} died under {job.spec.name}; dropping it, resuming elsewhere")
+                        if not free and not running:
+                            raise PipelineError("every sim server in SIM has died")
+                else:
+                    raise PipelineError(
+                        f"{job.spec.name} failed (exit {rc}, status {status!r}); log {job.log}:\n"
+                        + _tail(job.log))
+    except KeyboardInterrupt:
+        say("interrupted: stopping every job (finished runs are kept; rerun to resume)")
+        raise
+    finally:
+        _stop(running)
+        signal.signal(signal.SIGTERM, previous)
+        bar.close()
+    return report
