@@ -15,7 +15,7 @@ give (the paper's Eq. (5) corrected as in the research notes, plus the table's o
 with f the cart force (held over each pass: zero-order hold), c ẋ the viscous rolling resistance
 and Q the generalized forces of wrenches from ``add_force_and_torque``. The mass matrix has
 determinant M (M x² + I_p) > 0, so it is solved in closed form. RK4 with internal steps of at most
-``max_step`` seconds: the global error over 1 s is ~1e-11 rad (checked against half the step).
+``max_step`` seconds: the global error over 1 s is ~3e-11 rad (checked against h = 0.1 ms).
 The cart may run past the ends of the top (|x| > L/2): integration goes on, the env decides.
 """
 from __future__ import annotations
@@ -43,7 +43,7 @@ class ReferenceCartTable(CartTableScripts, Engine):
 
     engine_name = "reference"
     scene_name = "cart_table"
-    max_step: float = 1e-3  # s; RK4 internal step upper bound
+    max_step: float = 2.5e-3  # s; RK4 internal step upper bound (4 per 10 ms pass; measured error 2.5e-11 rad over 1 s vs h = 0.1 ms)
 
     def __init__(self, signals: SignalStore | None = None, params: CartTableParams = DEFAULT_PARAMS) -> None:
         super().__init__(signals)
