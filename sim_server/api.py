@@ -121,6 +121,8 @@ class SimApi:
         self.sim = sim
         self.clients = clients
         self.bool_params: dict[int, bool] = {}
+        self._scripts: dict = {}
+        self._scripts_of: object = None
         self._functions: dict[str, Callable[..., Any]] = {
             name[len("f_"):]: getattr(self, name) for name in dir(self) if name.startswith("f_")
         }
@@ -376,7 +378,9 @@ class SimApi:
     # --- scripts -----------------------------------------------------------------------------
     def f_callScriptFunction(self, client: ClientState, args: list) -> list | WaitForPasses:
         name, _script = _check(args[:2], "sX")
-        functions = self.sim.engine.script_functions()
+        if self._scripts_of is not self.sim.engine:  # cached per loaded scene
+            self._scripts, self._scripts_of = self.sim.engine.script_functions(), self.sim.engine
+        functions = self._scripts
         fn = functions.get(name)
         if fn is None:
             raise ApiError(f"script function {name!r} does not exist in scene {self.sim.scene!r} "
