@@ -25,3 +25,5 @@ bench: $(STAMP)
 
 clean:
 	rm -rf results
+
+include reproduction/makefile.mk
