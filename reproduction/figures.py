@@ -17,12 +17,14 @@ import matplotlib
 matplotlib.use("Agg")  # figures are files; never needs a display
 import matplotlib.pyplot as plt
 import pandas as pd
+from matplotlib.ticker import MaxNLocator
 
 from .runs import ALGO_LABELS, TASK_LABELS
 
 TASK_COLORS = {"cart-table-1": "tab:blue", "cart-table-2": "tab:green"}
 ALGO_COLORS = {"pg": "tab:gray", "ac_mc": "tab:orange", "ac_td": "tab:brown",
                "ppo": "tab:purple", "ddpg": "tab:red", "mbmpc": "tab:blue"}
+BIPED_COLORS = {"ddpg": ALGO_COLORS["ddpg"], "mbmpc": ALGO_COLORS["mbmpc"]}
 STYLE = {"font.size": 9, "axes.titlesize": 9, "axes.labelsize": 9, "legend.fontsize": 8,
          "axes.spines.top": False, "axes.spines.right": False, "savefig.dpi": 150}
 
@@ -51,6 +53,9 @@ def _reference(ax, ref: dict | None, task: str, color: str, label: str | None) -
 
 
 def _save(fig, table: pd.DataFrame, out_dir: Path, name: str) -> Path:
+    for ax in fig.axes:
+        if ax.get_xlabel() == "Episode":  # episodes are counted, never fractional
+            ax.xaxis.set_major_locator(MaxNLocator(integer=True))
     out_dir.mkdir(parents=True, exist_ok=True)
     table.to_csv(out_dir / f"{name}.csv", index=False)
     fig.savefig(out_dir / f"{name}.png", bbox_inches="tight")
@@ -130,10 +135,11 @@ def _dots_and_bars(ax, times: pd.DataFrame, groups: list[tuple[str, str, str]], 
             v = times[(times.task == task) & (times.algorithm == algo)][col] / scale
             if len(v) == 0:
                 continue
-            ax.bar(i + offset, v.mean(), width * 0.9, color=color, alpha=0.45,
+            c = color or ALGO_COLORS[algo]  # no group colour: colour by algorithm
+            ax.bar(i + offset, v.mean(), width * 0.9, color=c, alpha=0.45,
                    label=label if i == 0 else None)
-            ax.plot([i + offset] * len(v), v, "o", ms=3.5, color=color, mec="k", mew=0.4)
-    ax.set_xticks(range(len(algos)), [ALGO_LABELS[a] for a in algos], rotation=20)
+            ax.plot([i + offset] * len(v), v, "o", ms=3.5, color=c, mec="k", mew=0.4)
+    ax.set_xticks(range(len(algos)), [ALGO_LABELS[a] for a in algos], rotation=20, ha="right")
 
 
 def _time_unit(seconds: float) -> tuple[float, str]:
@@ -156,9 +162,6 @@ def figure_11(df: pd.DataFrame, out_dir: Path) -> Path:
         a.legend(frameon=False)
         fig.tight_layout()
         return _save(fig, times, Path(out_dir), "figure-11")
-
-
-BIPED_COLORS = {"ddpg": "tab:red", "mbmpc": "tab:blue"}
 
 
 def figure_13(df: pd.DataFrame, out_dir: Path) -> Path:
@@ -193,7 +196,7 @@ def figure_14(df: pd.DataFrame, out_dir: Path) -> Path:
         a.set_ylabel(f"Cumulative training time ({unit})")
         a.set_title("(a) Every run")
         a.legend(frameon=False)
-        _dots_and_bars(b, times, [("biped", "tab:gray", None)], "total_wall_time_s", scale, 0.6)
+        _dots_and_bars(b, times, [("biped", None, None)], "total_wall_time_s", scale, 0.6)
         b.set_ylabel(f"Training time per run ({unit})")
         b.set_title("(b) Per run, bar = mean")
         fig.tight_layout()

@@ -82,10 +82,16 @@ def _child_env() -> dict[str, str]:
 
 
 def _stop(jobs: list[_Job]) -> None:
-    """SIGINT first (the trainer saves a checkpoint and marks itself interrupted), then force."""
+    """SIGINT first (the trainer saves a checkpoint and marks itself interrupted), then force.
+
+    The SIGINT goes to the trainer alone, not its group: its embedded server must outlive
+    it long enough for a clean shutdown, or the trainer would see "server died" instead."""
     for job in jobs:
         if job.proc.poll() is None:
-            _signal_group(job.proc, signal.SIGINT)
+            try:
+                job.proc.send_signal(signal.SIGINT)
+            except ProcessLookupError:
+                pass
     deadline = time.monotonic() + GRACE_S
     for job in jobs:
         try:

@@ -8,6 +8,7 @@ so a run made on another machine and copied in is as good as one made here.
 from __future__ import annotations
 
 import json
+import os
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -15,7 +16,8 @@ import pandas as pd
 import yaml
 
 REPO = Path(__file__).resolve().parent.parent
-HYPERPARAMS = REPO / "hyperparams"
+# Same override as client.hparams, so the pipeline and the trainer read the same files.
+HYPERPARAMS = Path(os.environ.get("DRL_HYPERPARAMS_DIR") or REPO / "hyperparams")
 RESULTS = REPO / "results"
 
 CART_TABLE_ALGOS = ("pg", "ac_mc", "ac_td", "ppo", "ddpg", "mbmpc")

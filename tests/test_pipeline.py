@@ -1,0 +1,264 @@
+"""The reproduction pipeline end to end at smoke scale, with the real `client.train`.
+
+The 36-run cart-table pipeline is run once per session (module fixture) and interrupted
+part-way on purpose: the second invocation must resume only what is missing, and the
+finished outputs (figures, CSVs, diffs) are then checked. That keeps the whole file at
+about one pipeline's wall time. Every process started here binds a free port and is
+stopped whether the test passes or fails.
+"""
+from __future__ import annotations
+
+import hashlib
+import os
+import re
+import select
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pandas as pd
+import pytest
+import yaml
+
+from reproduction import diff, pipeline, runs
+
+REPO = Path(__file__).resolve().parents[1]
+PY = sys.executable
+VERDICTS = set(diff.VERDICTS)
+
+
+def _repro(*args: str) -> list[str]:
+    return [PY, "-m", "reproduction", *args, "--scale", "smoke", "--no-progress"]
+
+
+def _env() -> dict[str, str]:
+    env = dict(os.environ)
+    for var in ("SIM", "JOBS", "SCALE", "ENGINE", "REPRO_TRAIN_MODULE"):
+        env.pop(var, None)  # the test sets every option explicitly
+    return env
+
+
+def _processes_mentioning(text: str) -> list[int]:
+    """PIDs of live processes whose command line contains `text` (our tmp root)."""
+    pids = []
+    for d in Path("/proc").iterdir():
+        if d.name.isdigit():
+            try:
+                if text in (d / "cmdline").read_bytes().replace(b"\0", b" ").decode(errors="replace"):
+                    pids.append(int(d.name))
+            except OSError:
+                pass
+    return pids
+
+
+def _complete(root: Path, specs: list[runs.RunSpec]) -> list[runs.RunSpec]:
+    return [s for s in specs if (runs.read_meta(runs.run_dir(root, s.task, s.algo, s.seed)) or {})
+            .get("status") == "complete"]
+
+
+def _digest(root: Path, spec: runs.RunSpec) -> str:
+    return hashlib.sha256((runs.run_dir(root, spec.task, spec.algo, spec.seed)
+                           / "episodes.csv").read_bytes()).hexdigest()
+
+
+def _stop(proc: subprocess.Popen) -> None:
+    if proc.poll() is None:
+        proc.send_signal(signal.SIGINT)
+        try:
+            proc.wait(timeout=20)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
+
+
+@pytest.fixture(scope="module")
+def cart_table(tmp_path_factory):
+    """Run the smoke pipeline, interrupt it after a few runs, then finish it."""
+    base = tmp_path_factory.mktemp("repro")
+    root = runs.scale_root("smoke", base)
+    specs = runs.specs("cart-table", "smoke")
+    t0 = time.monotonic()
+    first = subprocess.Popen(_repro("figures-cart-table", "--root", str(base), "--jobs", "2"),
+                             cwd=REPO, env=_env(), stdout=subprocess.PIPE,
+                             stderr=subprocess.STDOUT, text=True)
+    try:
+        deadline = time.monotonic() + 240
+        while len(_complete(root, specs)) < 6 and first.poll() is None:
+            assert time.monotonic() < deadline, "no progress in the first pipeline"
+            time.sleep(0.2)
+        first.send_signal(signal.SIGINT)
+        out1, _ = first.communicate(timeout=60)
+    finally:
+        _stop(first)
+    time.sleep(0.5)
+    leftovers = _processes_mentioning(str(base))
+    done_before = _complete(root, specs)
+    digests = {s.name: _digest(root, s) for s in done_before}
+    second = subprocess.run(_repro("figures-cart-table", "--root", str(base), "--jobs", "2"),
+                            cwd=REPO, env=_env(), capture_output=True, text=True, timeout=600)
+    wall = time.monotonic() - t0
+    print(f"smoke cart-table pipeline wall time (both invocations): {wall:.1f} s")
+    return dict(root=root, specs=specs, first_rc=first.returncode, first_out=out1,
+                leftovers=leftovers, done_before=done_before, digests=digests,
+                second=second, wall=wall)
+
+
+def test_interrupt_stops_every_job(cart_table):
+    assert cart_table["first_rc"] == 130, cart_table["first_out"][-3000:]
+    assert cart_table["leftovers"] == [], "processes outlived the interrupted pipeline"
+    assert 6 <= len(cart_table["done_before"]) < 36
+
+
+def test_rerun_reuses_finished_runs_and_runs_only_the_missing(cart_table):
+    second = cart_table["second"]
+    assert second.returncode == 0, second.stdout[-3000:] + second.stderr[-3000:]
+    m = re.search(r"runs: (\d+) reused, (\d+) resumed, (\d+) run", second.stdout)
+    assert m, second.stdout
+    reused, resumed, ran = map(int, m.groups())
+    assert reused == len(cart_table["done_before"])
+    assert reused + resumed + ran == 36
+    root = cart_table["root"]
+    for spec in cart_table["done_before"]:  # untouched, byte for byte
+        assert _digest(root, spec) == cart_table["digests"][spec.name]
+    assert len(_complete(root, cart_table["specs"])) == 36
+    assert cart_table["wall"] < 300  # target < 180 s on 2 idle cores; slack for a shared CI box
+
+
+def _assert_png(path: Path) -> None:
+    import matplotlib.image as mpimg
+
+    assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    img = mpimg.imread(path)
+    assert img.ndim == 3 and img.shape[0] > 200 and img.shape[1] > 400
+
+
+def test_figures_and_csvs_hold_every_run_and_episode(cart_table):
+    root = cart_table["root"]
+    for n in (9, 10, 11):
+        _assert_png(root / f"figure-{n}.png")
+    keys = {(a, t, e) for a in runs.CART_TABLE_ALGOS for t in runs.CART_TABLE_TASKS
+            for e in range(1, runs.SMOKE_EPISODES + 1)}
+    f9 = pd.read_csv(root / "figure-9.csv")
+    assert set(zip(f9.algorithm, f9.task, f9.episode)) == keys and len(f9) == len(keys)
+    assert (f9.n_runs == 3).all()
+    per_seed = [f"{c}_seed{s}" for c in ("score", "running_score") for s in (1, 2, 3)]
+    assert f9[per_seed].notna().all().all()
+    assert (f9.running_score_min <= f9.running_score_mean).all()
+    assert (f9.running_score_mean <= f9.running_score_max).all()
+    f10 = pd.read_csv(root / "figure-10.csv")
+    assert set(zip(f10.algorithm, f10.task, f10.episode)) == keys and (f10.n_runs == 3).all()
+    f11 = pd.read_csv(root / "figure-11.csv")
+    assert len(f11) == 36 and set(zip(f11.task, f11.algorithm, f11.seed)) == {
+        (s.task, s.algo, s.seed) for s in cart_table["specs"]}
+    assert (f11.total_wall_time_s > 0).all() and (f11.episodes == runs.SMOKE_EPISODES).all()
+
+
+def _verdicts(md: str) -> dict[str, str]:
+    return dict(re.findall(r"^\| ([\w-]+): .*\| \*\*(.+?)\*\* \|$", md, flags=re.M))
+
+
+def test_diff_reports_have_a_verdict_on_every_claim(cart_table):
+    for n in (9, 10, 11):
+        md = (cart_table["root"] / f"figure-{n}-diff.md").read_text()
+        claims = yaml.safe_load((REPO / "paper_figures" / f"figure-{n}.yaml").read_text())["claims"]
+        verdicts = _verdicts(md)
+        assert set(verdicts) == {c["id"] for c in claims}
+        assert set(verdicts.values()) <= VERDICTS
+        for c in claims:
+            assert c["source"]["section"] and c["source"]["sentence"] and c["rule_text"]
+    # The protocol claim is mechanical, so it must hold on a complete smoke run.
+    assert _verdicts((cart_table["root"] / "figure-9-diff.md").read_text())["f9-three-runs"] == "reproduced"
+
+
+def _start_server(scene: str) -> tuple[subprocess.Popen, str]:
+    proc = subprocess.Popen([PY, "-m", "sim_server", "--scene", scene,
+                             "--bind", "tcp://127.0.0.1:0", "--log-level", "WARNING"],
+                            cwd=REPO, stdout=subprocess.PIPE, stdin=subprocess.DEVNULL, text=True)
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline:
+        if proc.poll() is not None:
+            raise RuntimeError(f"sim server exited with {proc.returncode}")
+        if select.select([proc.stdout], [], [], 0.2)[0]:
+            line = proc.stdout.readline()
+            if line.startswith("sim-server ready"):
+                return proc, dict(kv.split("=", 1) for kv in line.split()[2:])["address"]
+    _stop(proc)
+    raise RuntimeError("sim server not ready in 60 s")
+
+
+def test_pipeline_on_separately_started_servers(tmp_path):
+    servers = []
+    try:
+        for _ in range(2):
+            servers.append(_start_server("cart_table"))
+        sim = ",".join(address for _, address in servers)
+        done = subprocess.run(
+            _repro("runs-cart-table", "--root", str(tmp_path), "--sim", sim,
+                   "--algos", "ddpg,ppo", "--seeds", "1"),
+            cwd=REPO, env=_env(), capture_output=True, text=True, timeout=300)
+        assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
+        specs = runs.specs("cart-table", "smoke", ["ddpg", "ppo"], [1])
+        assert len(_complete(runs.scale_root("smoke", tmp_path), specs)) == 4
+        for _, address in servers:  # both servers got work
+            assert f"on {address}" in done.stdout
+        for proc, _ in servers:  # the pipeline never stops servers it did not start
+            assert proc.poll() is None
+    finally:
+        for proc, _ in servers:
+            _stop(proc)
+
+
+def test_biped_figures_from_smoke_runs(tmp_path):
+    for target in ("figure-13", "figure-14"):
+        done = subprocess.run(_repro(target, "--root", str(tmp_path), "--seeds", "1,2"),
+                              cwd=REPO, env=_env(), capture_output=True, text=True, timeout=300)
+        assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
+    root = runs.scale_root("smoke", tmp_path)
+    for n in (13, 14):
+        _assert_png(root / f"figure-{n}.png")
+        verdicts = _verdicts((root / f"figure-{n}-diff.md").read_text())
+        claims = yaml.safe_load((REPO / "paper_figures" / f"figure-{n}.yaml").read_text())["claims"]
+        assert set(verdicts) == {c["id"] for c in claims} and set(verdicts.values()) <= VERDICTS
+    f13 = pd.read_csv(root / "figure-13.csv")
+    assert len(f13) == 2 * runs.SMOKE_EPISODES and (f13.n_runs == 2).all()
+
+
+# ------------------------------------------------------------- fast checks, no processes
+def _write_run(root: Path, spec: runs.RunSpec, status: str) -> None:
+    d = runs.run_dir(root, spec.task, spec.algo, spec.seed)
+    d.mkdir(parents=True)
+    (d / "run.json").write_text(f'{{"status": "{status}"}}')
+
+
+def test_plan_reuses_complete_resumes_cut_off_and_runs_missing(tmp_path):
+    specs = runs.specs("cart-table", "smoke", ["pg"], [1, 2, 3])
+    for spec, status in zip(specs, ["complete", "interrupted", "server-died", "running"]):
+        _write_run(tmp_path, spec, status)
+    reuse, resume, fresh = pipeline.plan(tmp_path, specs)
+    assert reuse == specs[:1] and resume == specs[1:4] and fresh == specs[4:]
+
+
+def _synthetic(final: dict[str, float]) -> pd.DataFrame:
+    """Three runs of three episodes per algorithm and task, ending at the given score."""
+    rows = []
+    for task in runs.CART_TABLE_TASKS:
+        for algo, top in final.items():
+            for seed in (1, 2, 3):
+                for ep in (1, 2, 3):
+                    score = top * ep / 3 + seed * 0.01
+                    rows.append(dict(task=task, algorithm=algo, seed=seed, episode=ep, steps=int(score),
+                                     score=score, running_score=score, wall_time_s=ep,
+                                     sim_time_s=ep, max_episode_steps=30, total_wall_time_s=3.0))
+    return pd.DataFrame(rows)
+
+
+def test_verdicts_follow_the_data_not_the_paper():
+    claim = {c["id"]: c for c in diff.load_claims("10")["claims"]}["f10-task1-ddpg-mpc-best"]
+    good = _synthetic({"pg": 5, "ac_mc": 6, "ac_td": 7, "ppo": 8, "ddpg": 30, "mbmpc": 29})
+    bad = _synthetic({"pg": 30, "ac_mc": 6, "ac_td": 7, "ppo": 8, "ddpg": 5, "mbmpc": 29})
+    assert diff.evaluate(claim, good).verdict == "reproduced"
+    assert diff.evaluate(claim, bad).verdict == "not reproduced"
+    biped = {c["id"]: c for c in diff.load_claims("13")["claims"]}["f13-mpc-flat-after-60"]
+    assert diff.evaluate(biped, good.assign(task="biped")).verdict == "not testable"
