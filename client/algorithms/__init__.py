@@ -1,0 +1,43 @@
+"""The paper's six DRL algorithms (Section 3.2), one module each, all of the same shape.
+
+`ALGORITHMS[name]` is the agent class; `make_agent(name, ...)` imports it. Every agent:
+`__init__(obs_dim, act_dim, act_low, act_high, hp, seed)`, `act(obs, explore=True)`,
+`observe(obs, act, reward, next_obs, terminated, truncated)`, `end_episode()`, `save(dir)` /
+`restore(dir)` (also `state_dict()` / `load_state_dict()`). TensorFlow sessions use one thread
+unless `DRL_TF_THREADS` says otherwise (see `common.py`).
+"""
+from __future__ import annotations
+
+import importlib
+
+_MODULES = {"pg": ("pg", "PG"), "ac_mc": ("ac_mc", "ACMC"), "ac_td": ("ac_td", "ACTD"),
+            "ppo": ("ppo", "PPO"), "ddpg": ("ddpg", "DDPG"), "mbmpc": ("mbmpc", "MBMPC")}
+ALGORITHM_NAMES = tuple(_MODULES)
+
+
+def get_agent_class(name: str):
+    module, cls = _MODULES[name]
+    return getattr(importlib.import_module(f"{__name__}.{module}"), cls)
+
+
+class _Registry(dict):
+    """name -> class, imported on first access (TensorFlow loads only when needed)."""
+
+    def __missing__(self, name: str):
+        if name not in _MODULES:
+            raise KeyError(f"unknown algorithm {name!r}; choose from {', '.join(_MODULES)}")
+        self[name] = get_agent_class(name)
+        return self[name]
+
+    def __contains__(self, name) -> bool:
+        return name in _MODULES
+
+    def keys(self):
+        return _MODULES.keys()
+
+
+ALGORITHMS = _Registry()
+
+
+def make_agent(name: str, obs_dim: int, act_dim: int, act_low, act_high, hp: dict, seed: int):
+    return ALGORITHMS[name](obs_dim, act_dim, act_low, act_high, hp, seed)

@@ -1,0 +1,113 @@
+"""DDPG: deterministic actor, Q critic, replay buffer, soft target replacement, Eqs. (19)-(21).
+
+    critic: L(theta^Q) = E[(Q(s_t, a_t) - y_t)²]                                       # Eq. (20)
+            y_t = r_t + gamma Q'(s_{t+1}, mu'(s_{t+1}))   (no bootstrap after termination)   # Eq. (21)
+    actor:  grad J ≈ E[grad_a Q(s, a)|_{a=mu(s)} grad_theta mu(s)]                       # Eq. (19)
+    targets: theta' <- (1 - tau) theta' + tau theta                                     (Table 1: tau)
+Actor s -> hidden(`actor_hidden`, relu) -> tanh; critic (s, a) -> hidden(`critic_hidden`, relu) -> Q
+(one hidden layer each, the sizes of Table 1). Behaviour policy beta: mu(s) + N(0, sigma²),
+sigma decayed by `noise_decay` per learning step (research notes, Section 2).
+Learning starts once the buffer holds `learn_start` transitions; then one update per env step
+(the first `actor_warmup` of them train the critic only: an actor that follows an untrained
+critic's grad_a Q saturates the force within ~100 steps on the cart-table and never recovers):
+critic step, actor step and soft replacement in ONE Session.run, which also returns the new
+actor weights for numpy acting.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from .common import ReplayBuffer, TFAgent, dense, mlp_numpy, scope_vars, soft_update_ops, tf, tf1
+
+
+def _actor(obs, hidden: int, act_dim: int, name: str):
+    with tf1.variable_scope(name):
+        h = dense(obs, hidden, "l0", "relu")
+        return dense(h, act_dim, "out", "tanh", w_scale=0.1)
+
+
+def _critic(obs, act, hidden: int, name: str, reuse: bool = False):
+    with tf1.variable_scope(name, reuse=reuse):
+        h = tf.nn.relu(dense(obs, hidden, "ls") + dense(act, hidden, "la"))
+        return dense(h, 1, "out")[:, 0]
+
+
+class DDPG(TFAgent):
+    name = "ddpg"
+
+    # ------------------------------------------------------------------ networks
+    def _build(self) -> None:
+        hp = self.hp
+        od, ad = self.obs_dim, self.act_dim
+        self.s = tf1.placeholder(tf.float32, [None, od], "s")
+        self.a = tf1.placeholder(tf.float32, [None, ad], "a")
+        self.r = tf1.placeholder(tf.float32, [None], "r")
+        self.s2 = tf1.placeholder(tf.float32, [None, od], "s2")
+        self.term = tf1.placeholder(tf.float32, [None], "terminated")
+        mu = _actor(self.s, hp["actor_hidden"], ad, "actor")
+        self.q = q = _critic(self.s, self.a, hp["critic_hidden"], "critic")
+        q_mu = _critic(self.s, mu, hp["critic_hidden"], "critic", reuse=True)
+        mu_targ = _actor(self.s2, hp["actor_hidden"], ad, "actor_target")
+        q_targ = _critic(self.s2, mu_targ, hp["critic_hidden"], "critic_target")
+        y = tf.stop_gradient(self.r + hp["gamma"] * (1.0 - self.term) * q_targ)       # Eq. (21)
+        self.critic_loss = tf.reduce_mean(tf.square(q - y))                           # Eq. (20)
+        self.actor_loss = -tf.reduce_mean(q_mu)                                       # Eq. (19)
+        a_vars, c_vars = scope_vars("actor/"), scope_vars("critic/")
+        at_vars, ct_vars = scope_vars("actor_target/"), scope_vars("critic_target/")
+        c_opt = tf1.train.AdamOptimizer(hp["lr_critic"])
+        a_opt = tf1.train.AdamOptimizer(hp["lr_actor"])
+        c_grads = c_opt.compute_gradients(self.critic_loss, c_vars)
+        a_grads = a_opt.compute_gradients(self.actor_loss, a_vars)   # chain rule of Eq. (19)
+        # both gradients from the same (pre-update) parameters, then apply, then soft replacement
+        with tf1.control_dependencies([g for g, _ in c_grads + a_grads]):
+            apply = tf.group(c_opt.apply_gradients(c_grads), a_opt.apply_gradients(a_grads))
+        with tf1.control_dependencies([apply]):
+            soft = tf.group(*soft_update_ops(at_vars + ct_vars, a_vars + c_vars, hp["tau"]))
+        with tf1.control_dependencies([soft]):
+            self.new_actor = [tf.identity(v.read_value()) for v in a_vars]
+        # critic-only warm-up (`actor_warmup` learning steps): the same update without the actor
+        with tf1.control_dependencies([g for g, _ in c_grads]):
+            c_apply = c_opt.apply_gradients(c_grads)
+        with tf1.control_dependencies([c_apply]):
+            self.critic_only = tf.group(*soft_update_ops(ct_vars, c_vars, hp["tau"]))
+        self.a_vars, self.targ_vars, self.src_vars = a_vars, at_vars + ct_vars, a_vars + c_vars
+        self.hard_copy = tf.group(*soft_update_ops(self.targ_vars, self.src_vars, 1.0))
+
+    def _after_init(self) -> None:
+        if not hasattr(self, "buf"):                      # fresh agent (not a restore)
+            self.sess.run(self.hard_copy)                 # targets start equal to the nets
+            self.buf = ReplayBuffer(self.obs_dim, self.act_dim, self.hp["buffer_size"])
+            self.sigma = float(self.hp["noise_sigma"])
+            self.learn_steps = 0
+        self.actor_params = self.sess.run(self.a_vars)
+
+    # ------------------------------------------------------------------ act
+    def act(self, obs: np.ndarray, explore: bool = True) -> np.ndarray:
+        a = mlp_numpy(self.actor_params, self._norm_obs(obs)[None], "relu", "tanh")[0]
+        if explore:                                       # behaviour policy beta
+            a = np.clip(a + self.sigma * self.rng.standard_normal(self.act_dim), -1.0, 1.0)
+        return self._to_env(a)
+
+    # ------------------------------------------------------------------ observe / update
+    def observe(self, obs, act, reward, next_obs, terminated, truncated) -> None:
+        self.buf.add(self._norm_obs(obs), self._to_unit(act), reward * self.hp["reward_scale"],
+                     self._norm_obs(next_obs), float(terminated))
+        if self.buf.count >= self.hp["learn_start"]:
+            self.update()
+
+    def update(self) -> None:
+        s, a, r, s2, term = self.buf.sample(self.rng, self.hp["batch_size"])
+        feed = {self.s: s, self.a: a, self.r: r, self.s2: s2, self.term: term}
+        if self.learn_steps < self.hp["actor_warmup"]:
+            self.sess.run(self.critic_only, feed)
+        else:
+            self.actor_params = self.sess.run(self.new_actor, feed)
+        self.sigma *= self.hp["noise_decay"]
+        self.learn_steps += 1
+
+    # ------------------------------------------------------------------ save / restore
+    def _extra_state(self) -> dict:
+        return {"buf": self.buf, "sigma": self.sigma, "learn_steps": self.learn_steps}
+
+    def _load_extra_state(self, state: dict) -> None:
+        self.buf, self.sigma, self.learn_steps = state["buf"], state["sigma"], state["learn_steps"]

@@ -1,0 +1,73 @@
+"""PG: batch policy gradient with reward-to-go, Eq. (9) (Section 3.2).
+
+Gaussian policy with parameterised mean and standard deviation (Fig. 4). The current policy
+collects N trajectories (at least `batch_steps` steps, whole episodes only); one gradient step on
+    grad U ≈ (1/m) sum_i sum_t grad log pi(a_t|s_t) [sum_{k>=t} gamma^(k-t) r_k]     # Eq. (9)
+Reward-to-go is normalised over the batch (a common variance reduction; no learned baseline:
+that is what the actor-critic methods add).
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from .common import TFAgent, Trajectories, gaussian_log_prob, gaussian_policy, mlp_numpy, \
+    reward_to_go, scope_vars, tf, tf1
+
+
+class PG(TFAgent):
+    name = "pg"
+
+    # ------------------------------------------------------------------ networks
+    def _build(self) -> None:
+        hp = self.hp
+        self.obs_ph = tf1.placeholder(tf.float32, [None, self.obs_dim], "obs")
+        self.act_ph = tf1.placeholder(tf.float32, [None, self.act_dim], "act")
+        self.adv_ph = tf1.placeholder(tf.float32, [None], "adv")
+        self.mu, self.log_std = gaussian_policy(self.obs_ph, hp["hidden"], self.act_dim,
+                                                hp["activation"], hp["init_log_std"])
+        logp = gaussian_log_prob(self.act_ph, self.mu, self.log_std)
+        self.loss = -tf.reduce_mean(logp * self.adv_ph)                       # Eq. (9), ascent
+        self.train_op = tf1.train.AdamOptimizer(hp["lr"]).minimize(self.loss)
+        self.pi_vars = scope_vars("pi/mu")
+
+    def _after_init(self) -> None:
+        self.buf = getattr(self, "buf", Trajectories())
+        self._refresh_policy()
+
+    def _refresh_policy(self) -> None:
+        self.pi_params, log_std = self.sess.run([self.pi_vars, self.log_std])
+        self.std = np.exp(log_std)
+
+    # ------------------------------------------------------------------ act
+    def act(self, obs: np.ndarray, explore: bool = True) -> np.ndarray:
+        mu = mlp_numpy(self.pi_params, self._norm_obs(obs)[None], self.hp["activation"], "tanh")[0]
+        a = mu + self.std * self.rng.standard_normal(self.act_dim) if explore else mu
+        self._last_unit = a.astype(np.float32)          # the sample itself (log-prob is of this)
+        return self._to_env(a)
+
+    # ------------------------------------------------------------------ observe / update
+    def observe(self, obs, act, reward, next_obs, terminated, truncated) -> None:
+        end = bool(terminated or truncated)
+        self.buf.add(self._norm_obs(obs), self._last_unit, reward, self._norm_obs(next_obs),
+                     terminated, end)
+        if end and len(self.buf) >= self.hp["batch_steps"]:               # N trajectories
+            self.update()
+
+    def update(self) -> dict:
+        b = self.buf
+        rtg = np.concatenate([reward_to_go(np.asarray(b.rew[s:e]), self.hp["gamma"])
+                              for s, e, _, _ in b.segments()])
+        adv = (rtg - rtg.mean()) / (rtg.std() + 1e-8)
+        loss, _ = self.sess.run([self.loss, self.train_op],
+                                {self.obs_ph: np.asarray(b.obs), self.act_ph: np.asarray(b.act),
+                                 self.adv_ph: adv})
+        b.clear()
+        self._refresh_policy()
+        return {"loss": float(loss)}
+
+    # ------------------------------------------------------------------ save / restore
+    def _extra_state(self) -> dict:
+        return {"buf": self.buf}
+
+    def _load_extra_state(self, state: dict) -> None:
+        self.buf = state["buf"]

@@ -1,0 +1,94 @@
+"""PPO: clipped surrogate objective, Eqs. (16)-(18), with a critic for the advantage.
+
+Same batch collection and targets as AC-MC (Q̂ of Eq. (14), A_t = Q̂_t - V(s_t)). Then, on the
+same batch, `actor_iters` ascent steps on
+    L(theta) = E_t[min(r_t(theta) A_t, clip(r_t(theta), 1-eps, 1+eps) A_t)]            # Eq. (17)
+    r_t(theta) = pi_theta(a_t|s_t) / pi_theta_old(a_t|s_t)                              # Eq. (18)
+and `critic_iters` steps on (Q̂_t - V(s_t))². The old log-probabilities are computed once before
+the steps (theta_old is the policy that collected the batch).
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from .common import TFAgent, Trajectories, gaussian_log_prob, gaussian_policy, mc_targets, \
+    mlp, mlp_numpy, ppo_clip_objective, scope_vars, tf, tf1
+
+
+class PPO(TFAgent):
+    name = "ppo"
+
+    # ------------------------------------------------------------------ networks
+    def _build(self) -> None:
+        hp = self.hp
+        self.obs_ph = tf1.placeholder(tf.float32, [None, self.obs_dim], "obs")
+        self.act_ph = tf1.placeholder(tf.float32, [None, self.act_dim], "act")
+        self.adv_ph = tf1.placeholder(tf.float32, [None], "adv")
+        self.ret_ph = tf1.placeholder(tf.float32, [None], "q_hat")
+        self.logp_old_ph = tf1.placeholder(tf.float32, [None], "logp_old")
+        self.mu, self.log_std = gaussian_policy(self.obs_ph, hp["hidden"], self.act_dim,
+                                                hp["activation"], hp["init_log_std"])
+        self.v = mlp(self.obs_ph, hp["critic_hidden"], 1, "v", hp["activation"])[:, 0]
+        self.logp = gaussian_log_prob(self.act_ph, self.mu, self.log_std)
+        ratio = tf.exp(self.logp - self.logp_old_ph)                              # Eq. (18)
+        self.actor_loss = -ppo_clip_objective(ratio, self.adv_ph, hp["clip_eps"])  # Eq. (17)
+        self.critic_loss = tf.reduce_mean(tf.square(self.ret_ph - self.v))
+        self.actor_train = tf1.train.AdamOptimizer(hp["lr_actor"]).minimize(
+            self.actor_loss, var_list=scope_vars("pi"))
+        self.critic_train = tf1.train.AdamOptimizer(hp["lr_critic"]).minimize(
+            self.critic_loss, var_list=scope_vars("v"))
+        self.pi_vars = scope_vars("pi/mu")
+
+    def _after_init(self) -> None:
+        self.buf = getattr(self, "buf", Trajectories())
+        self._refresh_policy()
+
+    def _refresh_policy(self) -> None:
+        self.pi_params, log_std = self.sess.run([self.pi_vars, self.log_std])
+        self.std = np.exp(log_std)
+
+    # ------------------------------------------------------------------ act
+    def act(self, obs: np.ndarray, explore: bool = True) -> np.ndarray:
+        mu = mlp_numpy(self.pi_params, self._norm_obs(obs)[None], self.hp["activation"], "tanh")[0]
+        a = mu + self.std * self.rng.standard_normal(self.act_dim) if explore else mu
+        self._last_unit = a.astype(np.float32)
+        return self._to_env(a)
+
+    # ------------------------------------------------------------------ observe / update
+    def observe(self, obs, act, reward, next_obs, terminated, truncated) -> None:
+        end = bool(terminated or truncated)
+        self.buf.add(self._norm_obs(obs), self._last_unit, reward, self._norm_obs(next_obs),
+                     terminated, end)
+        if len(self.buf) >= self.hp["batch_steps"]:
+            self.update()
+
+    def update(self) -> dict:
+        b, gamma = self.buf, self.hp["gamma"]
+        segs = list(b.segments())
+        obs, act = np.asarray(b.obs), np.asarray(b.act)
+        last = np.asarray([o2 for _, _, _, o2 in segs])
+        v_all, logp_old = self.sess.run([self.v, self.logp],
+                                        {self.obs_ph: np.concatenate([obs, last]),
+                                         self.act_ph: np.concatenate([act, np.zeros((len(last), self.act_dim), np.float32)])})
+        v, v_last, logp_old = v_all[:len(obs)], v_all[len(obs):], logp_old[:len(obs)]
+        q_hat = np.concatenate([mc_targets(np.asarray(b.rew[s:e]), 0.0 if term else v_last[i], gamma)
+                                for i, (s, e, term, _) in enumerate(segs)])      # Eq. (14)
+        adv = q_hat - v                                                          # A = Q - V
+        if self.hp["normalize_adv"]:
+            adv = (adv - adv.mean()) / (adv.std() + 1e-8)
+        feed = {self.obs_ph: obs, self.act_ph: act, self.adv_ph: adv, self.ret_ph: q_hat,
+                self.logp_old_ph: logp_old}
+        for _ in range(self.hp["actor_iters"]):
+            self.sess.run(self.actor_train, feed)
+        for _ in range(self.hp["critic_iters"]):
+            self.sess.run(self.critic_train, feed)
+        b.clear()
+        self._refresh_policy()
+        return {}
+
+    # ------------------------------------------------------------------ save / restore
+    def _extra_state(self) -> dict:
+        return {"buf": self.buf}
+
+    def _load_extra_state(self, state: dict) -> None:
+        self.buf = state["buf"]

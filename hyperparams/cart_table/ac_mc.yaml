@@ -1,0 +1,18 @@
+# Actor-critic with Monte-Carlo / bootstrapped critic targets, Eq. (14), batch update (Section 3.2).
+algorithm: ac_mc
+task_family: cart_table
+params:
+  hidden: {value: [64, 64], source: "assumption: same actor as PG (CS294-112 style) so the two differ only in the critic"}
+  critic_hidden: {value: [64, 64], source: "assumption: critic the same size as the actor"}
+  activation: {value: tanh, source: "assumption: CS294-112 homework style"}
+  lr_actor: {value: 5.0e-3, source: "assumption: same as PG"}
+  lr_critic: {value: 5.0e-3, source: "assumption: CS294-112 homework default"}
+  gamma: {value: 0.99, source: "assumption: as PG"}
+  batch_steps: {value: 1000, source: "assumption: as PG (batch update, Section 3.2)"}
+  critic_iters: {value: 10, source: "assumption: several critic steps per batch so V tracks Eq. (14)'s targets"}
+  normalize_adv: {value: true, source: "assumption: standard variance reduction, as PG"}
+  init_log_std: {value: -0.5, source: "assumption: as PG"}
+  obs_scale: {value: [1.0, 20.0, 5.0, 10.0, 5.0], source: "assumption: per-input scale so that a stabilising linear feedback (a discrete LQR on the linearised model, ~15, 4.6, 12, 3.4 force-units per rad, rad/s, m, m/s) has O(1) weights in scaled units"}
+run:
+  episodes: {value: 100, source: "assumption: placeholder, set from measured steps/s (see below)"}
+  max_episode_steps: {value: 300, source: "assumption: 3 s at 0.01 s per step, as the biped episodes of Section 4.2; the paper gives no cart-table episode length"}

@@ -1,0 +1,16 @@
+# Actor-critic with the one-step TD target, Eq. (15), single-step updates (Eqs. 10-13).
+algorithm: ac_td
+task_family: cart_table
+params:
+  hidden: {value: [64, 64], source: "assumption: same actor as PG and AC-MC"}
+  critic_hidden: {value: [64, 64], source: "assumption: same critic as AC-MC"}
+  activation: {value: tanh, source: "assumption: as PG"}
+  lr_actor: {value: 1.0e-3, source: "assumption: likely code lineage (MorvanZhou TD actor-critic, research notes Section 2)"}
+  lr_critic: {value: 1.0e-2, source: "assumption: likely code lineage (MorvanZhou TD actor-critic)"}
+  gamma: {value: 0.9, source: "assumption: likely code lineage; Eq. (15) is printed without a discount"}
+  entropy_coef: {value: 0.01, source: "assumption: likely code lineage entropy bonus 0.01"}
+  init_log_std: {value: -0.5, source: "assumption: as PG"}
+  obs_scale: {value: [1.0, 20.0, 5.0, 10.0, 5.0], source: "assumption: per-input scale so that a stabilising linear feedback (a discrete LQR on the linearised model, ~15, 4.6, 12, 3.4 force-units per rad, rad/s, m, m/s) has O(1) weights in scaled units"}
+run:
+  episodes: {value: 100, source: "assumption: placeholder, set from measured steps/s (see below)"}
+  max_episode_steps: {value: 300, source: "assumption: 3 s at 0.01 s per step, as the biped episodes of Section 4.2; the paper gives no cart-table episode length"}
