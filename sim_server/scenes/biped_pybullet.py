@@ -44,10 +44,13 @@ Script functions (``sim.callScriptFunction('name@Robot', ...)``):
   (``advances``), reply the observation dict of ``getObservation@Robot``.
 * ``getObservation@Robot()`` -> dict: ``t`` (s), ``hit`` (0/1), ``fL``/``tL``/``fR``/``tR``
   (sensor wrenches as read_force_sensor), ``pL``/``pR`` (sensor world positions, m),
-  ``waist`` ([angle rad, velocity rad/s]), ``pelvisQuat`` ([qx, qy, qz, qw]).
+  ``waist`` ([angle rad, velocity rad/s]), ``pelvisQuat`` ([qx, qy, qz, qw]) and ``pelvisAngVel``
+  (rad/s, world): what an IMU in the pelvis would give, as ``sim.getObjectQuaternion`` and
+  ``sim.getObjectVelocity`` of ``Pelvis`` do.
 * ``getContactCoP@Robot()`` -> [x, y, f_n]: the centre of pressure of the feet's ground contact
   points (world m) and their total normal force (N), straight from pybullet's contact solver.
   For tests: an independent check of the ZMP of Eqs. (1)–(4).
+* ``getCenterOfMass@Robot()`` -> [x, y, z]: the robot's centre of mass (world, m). For tests.
 """
 from __future__ import annotations
 
@@ -75,7 +78,9 @@ SOLVER_ITERATIONS = 50  # contact accuracy: the CoP check and the 2 % weight tes
 DEFAULT_PARAMETERS = {
     "ball_mass": 5.0,  # kg
     "release_angle_deg": 30.0,  # Fig. 3a
-    "waist_max_velocity": 2.0,  # rad/s: ASIMO-class hip speed; enough to save the robot
+    # rad/s (≈ 170°/s, a fast but plausible hip pitch rate). Calibration: with ±2 rad/s the best
+    # lean feedback found saves balls up to ≈ 4 kg only, with ±3 rad/s up to ≈ 6 kg (30° release).
+    "waist_max_velocity": 3.0,
     "waist_max_torque": 500.0,  # N·m: never binding at |ω| ≤ 2 rad/s except at a step change
 }
 
@@ -275,6 +280,19 @@ class PybulletBiped(PybulletEngine):
         y = sum(c[6][1] * c[9] for c in pts) / fn
         return [x, y, fn]
 
+    def center_of_mass(self) -> list[float]:
+        """World CoM of the robot (m): mass-weighted link COMs."""
+        total, acc = 0.0, [0.0, 0.0, 0.0]
+        for link in range(-1, p.getNumJoints(self.body, physicsClientId=self.client)):
+            m = p.getDynamicsInfo(self.body, link, physicsClientId=self.client)[0]
+            if link < 0:
+                c = p.getBasePositionAndOrientation(self.body, physicsClientId=self.client)[0]
+            else:
+                c = p.getLinkState(self.body, link, computeForwardKinematics=1, physicsClientId=self.client)[0]
+            total += m
+            acc = [acc[i] + m * c[i] for i in range(3)]
+        return [a / total for a in acc]
+
     def observation(self) -> dict:
         fl, tl = self.read_force_sensor(self.sensors["left"])
         fr, tr = self.read_force_sensor(self.sensors["right"])
@@ -286,6 +304,7 @@ class PybulletBiped(PybulletEngine):
             "pR": self.get_object_pose(self.sensors["right"])[0],
             "waist": [self.get_joint_position(self.waist), self.get_joint_velocity(self.waist)],
             "pelvisQuat": self.get_object_pose(self.pelvis)[1],
+            "pelvisAngVel": self.get_object_velocity(self.pelvis)[1],
         }
 
     # --- script functions -----------------------------------------------------------------------
@@ -302,6 +321,7 @@ class PybulletBiped(PybulletEngine):
             "getParameters@Robot": ScriptFunction(call=lambda *a: [self.parameters_dict()]),
             "getObservation@Robot": ScriptFunction(call=lambda *a: [self.observation()]),
             "getContactCoP@Robot": ScriptFunction(call=lambda *a: [self.contact_cop()]),
+            "getCenterOfMass@Robot": ScriptFunction(call=lambda *a: [self.center_of_mass()]),
             "envStep@Robot": ScriptFunction(call=self._env_step, advances=True,
                                             after=lambda: [self.observation()]),
         }

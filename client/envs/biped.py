@@ -1,0 +1,215 @@
+"""``BipedEnv``: the standing biped struck in the back by a pendulum ball (Liu et al. 2021,
+Sections 3.1 and 4.2, Fig. 3) as a Gymnasium environment over the ZeroMQ remote API.
+
+- Observation (Section 3.2): ``(p_x, p_y, waist angle, waist angular velocity)``. p_x, p_y: the
+  ZMP of Eqs. (1)–(4) from the two foot force/torque sensors (``client.zmp``), in **metres**,
+  relative to the support polygon's centre (the midpoint of the two sensors, which sit above the
+  soles' centres), so standing still gives (0, 0) (Section 4.2). Waist angle in rad (+ = upper
+  body pitched forward), angular velocity in rad/s.
+- Action: the waist pitch joint's **target angular velocity**, rad/s, in ``[-ω_max, ω_max]``
+  (the scene's ``waist_max_velocity``, 3 rad/s by default), held for one 10 ms step. Velocity,
+  not angle: a velocity command moves the upper body smoothly, stepping a stiff angle target every
+  10 ms jerks it and slips the feet (research notes, Section 4).
+- Reward, Eq. (24): ``r = −p_x² − p_y² + 10`` with p in ``zmp_unit`` (metres by default; the
+  paper does not say. In metres the ZMP term is at most ~0.03 and r is mostly the survival bonus;
+  ``zmp_unit='cm'`` or ``'mm'`` weighs the ZMP more and allows the large negative scores of
+  Fig. 13b).
+- Terminated: a **fall**, the pelvis (the rigid legs) tilted more than 15° from vertical. The
+  locked robot tips about its toes, and its CoM (0.72 m high) passes over the toe edge (0.11 m
+  ahead) at ≈ 8.6°: beyond it gravity only adds to the fall, and no impact we saw ever came back
+  from more than 8°. 15° is the paper's own "basically impossible to rebalance" limit of the
+  cart–table (Section 4.1). Truncated: after ``max_episode_steps`` (300 = 3 s, Section 4.2).
+- The agent acts only once the ball has hit (Fig. 3b): ``reset()`` starts the simulation, holds
+  the waist still (velocity 0) and steps until the scene's hit flag (the ``ballHit`` signal) is
+  set, and returns the first observation after the hit. With no ball (``ball_mass=0``) it waits
+  ``hit_timeout_s`` of simulated time instead.
+
+Disturbance: ``ball_mass`` (kg) and ``release_angle_deg`` (° above horizontal) fix the ball;
+``ball_mass_range`` / ``release_angle_range`` draw them uniformly per episode from the env's
+seeded generator instead, so ``reset(seed=s)`` reproduces (the physics is deterministic).
+``reset(options={'ball_mass': m, 'release_angle_deg': a})`` overrides both for one episode.
+
+One env step is one round trip: the scene's ``envStep@Robot`` sets the waist velocity, the server
+runs one pass and replies with the sensors, the sensors' positions, the waist state and the
+pelvis attitude. With no ``address`` the env starts its own sim server process (closed on
+``close()``).
+"""
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+from ..remote_api import RemoteApiClient
+from ..server_process import SimServerProcess
+from ..zmp import zmp_from_observation
+
+FALL_TILT_RAD = math.radians(15.0)
+DEFAULT_MAX_EPISODE_STEPS = 300  # 3 s at 10 ms (Section 4.2)
+ZMP_UNITS = {"m": 1.0, "cm": 100.0, "mm": 1000.0}
+SURVIVAL_BONUS = 10.0  # Eq. (24)
+
+
+def reward_from_zmp(px_m: float, py_m: float, unit: str = "m") -> float:
+    """Eq. (24): r = −p_x² − p_y² + 10, the ZMP (given in m) expressed in ``unit``."""
+    s = ZMP_UNITS[unit]
+    return SURVIVAL_BONUS - (px_m * s) ** 2 - (py_m * s) ** 2
+
+
+def tilt_from_quaternion(q) -> float:
+    """Angle (rad) between a body's z axis and the world's z axis; q = [qx, qy, qz, qw]."""
+    x, y, _, _ = q
+    return math.acos(max(-1.0, min(1.0, 1.0 - 2.0 * (x * x + y * y))))
+
+
+def pitch_from_quaternion(q) -> float:
+    """Signed forward lean (rad, rotation about +y) of a body; q = [qx, qy, qz, qw]."""
+    x, y, z, w = q
+    return math.asin(max(-1.0, min(1.0, 2.0 * (x * z + w * y))))
+
+
+class BipedEnv(gym.Env):
+    metadata = {"render_modes": []}
+
+    def __init__(self, address: str | None = None, engine: str = "pybullet",
+                 max_episode_steps: int = DEFAULT_MAX_EPISODE_STEPS,
+                 ball_mass: float | None = None, release_angle_deg: float | None = None,
+                 ball_mass_range: tuple[float, float] | None = None,
+                 release_angle_range: tuple[float, float] | None = None,
+                 zmp_unit: str = "m", hit_timeout_s: float = 2.0, timeout_s: float = 5.0,
+                 remote: Any | None = None) -> None:
+        """``address``: a running server (``tcp://host:port``); None starts one with ``engine``.
+        ``ball_mass`` / ``release_angle_deg``: None keeps the scene's (5 kg, 30°).
+        ``remote``: an already connected client object with ``require('sim')`` (in-process
+        comparison); overrides ``address``."""
+        if zmp_unit not in ZMP_UNITS:
+            raise ValueError(f"zmp_unit must be one of {', '.join(ZMP_UNITS)}, got {zmp_unit!r}")
+        self.max_episode_steps = int(max_episode_steps)
+        self.zmp_unit = zmp_unit
+        self.hit_timeout_s = float(hit_timeout_s)
+        self.ball_mass_range = ball_mass_range
+        self.release_angle_range = release_angle_range
+        self._server: SimServerProcess | None = None
+        if remote is None:
+            if address is None:
+                self._server = SimServerProcess(scene="biped", engine=engine)
+                address = self._server.address
+            remote = RemoteApiClient(address, timeout_s=timeout_s)
+        self.address = address or "in-process"
+        self.engine = engine
+        self._remote = remote
+        self.sim = remote.require("sim")
+        if self.sim.getStringParam(self.sim.stringparam_scene_name) != "biped":
+            self.sim.stopSimulation()
+            self.sim.loadScene("biped")
+        self._script = self.sim.scripttype_childscript
+        self.params: dict = self._call("getParameters@Robot")
+        self.d = float(self.params["sensor_height"])
+        self.dt: float = self.sim.getSimulationTimeStep()
+        self.ball_mass = float(self.params["ball_mass"]) if ball_mass is None else float(ball_mass)
+        self.release_angle_deg = (float(self.params["release_angle_deg"]) if release_angle_deg is None
+                                  else float(release_angle_deg))
+        w_max = float(self.params["waist_max_velocity"])
+        self.action_space = gym.spaces.Box(-w_max, w_max, shape=(1,), dtype=np.float32)
+        high = np.array([1.0, 1.0, math.pi, 50.0], dtype=np.float32)  # m, m, rad, rad/s
+        self.observation_space = gym.spaces.Box(-high, high, dtype=np.float32)
+        self._scene_ball = (float(self.params["ball_mass"]), float(self.params["release_angle_deg"]))
+        self._steps = 0
+        self._centre = (0.0, 0.0)
+        self._zmp = (0.0, 0.0)
+        self._hit = {}
+
+    # --- helpers ---------------------------------------------------------------------------
+    def _call(self, name: str, *args: Any) -> Any:
+        return self.sim.callScriptFunction(name, self._script, *args)
+
+    def _set_ball(self, mass: float, angle_deg: float) -> None:
+        """Scene parameters (the simulation is stopped); only what changed is sent."""
+        if self._scene_ball[0] != mass:
+            self._call("setParameter@Robot", "ball_mass", mass)
+        if self._scene_ball[1] != angle_deg:
+            self._call("setParameter@Robot", "release_angle_deg", angle_deg)
+        self._scene_ball = (mass, angle_deg)
+
+    def _observe(self, raw: dict) -> tuple[np.ndarray, dict]:
+        px, py, fz = zmp_from_observation(raw, self.d)
+        if math.isfinite(px):  # both feet in the air (late in a fall): keep the last ZMP
+            self._zmp = (px - self._centre[0], py - self._centre[1])
+        q, w = raw["waist"]
+        obs = np.array([self._zmp[0], self._zmp[1], q, w], dtype=np.float32)
+        info = {
+            "sim_time": float(raw["t"]),
+            "zmp_world": (px, py),
+            "vertical_force": fz,
+            "tilt": tilt_from_quaternion(raw["pelvisQuat"]),
+            "lean": pitch_from_quaternion(raw["pelvisQuat"]),
+            "lean_rate": float(raw["pelvisAngVel"][1]),
+            "hit": int(raw["hit"]),
+        }
+        return np.clip(obs, self.observation_space.low, self.observation_space.high), info
+
+    # --- Gymnasium API ---------------------------------------------------------------------
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        options = options or {}
+        mass = self.ball_mass
+        if self.ball_mass_range is not None:
+            mass = float(self.np_random.uniform(*self.ball_mass_range))
+        angle = self.release_angle_deg
+        if self.release_angle_range is not None:
+            angle = float(self.np_random.uniform(*self.release_angle_range))
+        mass = float(options.get("ball_mass", mass))
+        angle = float(options.get("release_angle_deg", angle))
+        sim = self.sim
+        sim.stopSimulation()  # also clears stepping (spec 3.3): enable it again below
+        while sim.getSimulationState() != sim.simulation_stopped:
+            pass
+        self._set_ball(mass, angle)
+        sim.setStepping(True)
+        sim.startSimulation()
+        raw = self._call("envStep@Robot", 0.0)  # first pass: the waist holds still
+        # Support polygon centre: midpoint of the sensors (above the soles' centres), before the hit.
+        self._centre = (0.5 * (raw["pL"][0] + raw["pR"][0]), 0.5 * (raw["pL"][1] + raw["pR"][1]))
+        self._zmp = (0.0, 0.0)
+        waited = 1
+        max_wait = int(round(self.hit_timeout_s / self.dt))
+        while not raw["hit"] and waited < max_wait:
+            raw = self._call("envStep@Robot", 0.0)
+            waited += 1
+        obs, info = self._observe(raw)
+        hit_time = sim.getFloatSignal("ballHitTime") if raw["hit"] else None
+        hit_speed = sim.getFloatSignal("ballHitSpeed") if raw["hit"] else None
+        self._hit = {"ball_mass": mass, "release_angle_deg": angle, "hit_time": hit_time,
+                     "hit_speed": hit_speed,
+                     "impact_momentum": None if hit_speed is None else mass * hit_speed}
+        self._steps = 0
+        info.update(self._hit)
+        return obs, info
+
+    def step(self, action):
+        w = float(np.clip(np.asarray(action, dtype=np.float64).reshape(-1)[0],
+                          self.action_space.low[0], self.action_space.high[0]))
+        raw = self._call("envStep@Robot", w)
+        self._steps += 1
+        obs, info = self._observe(raw)
+        reward = reward_from_zmp(self._zmp[0], self._zmp[1], self.zmp_unit)
+        terminated = info["tilt"] > FALL_TILT_RAD
+        truncated = not terminated and self._steps >= self.max_episode_steps
+        info.update(self._hit, action=w, fallen=terminated)
+        return obs, reward, terminated, truncated, info
+
+    def close(self) -> None:
+        try:
+            if self._remote is not None:
+                try:
+                    self.sim.stopSimulation()
+                except Exception:
+                    pass  # the server may be gone already; closing must not fail
+                self._remote.close()
+        finally:
+            self._remote = None
+            if self._server is not None:
+                self._server.close()
+                self._server = None
