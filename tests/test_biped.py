@@ -1,0 +1,192 @@
+"""The biped scene over the real server (ZeroMQ): sensors, ZMP (Eqs. 1–4), hit, falls, BipedEnv.
+
+Tolerances:
+* standing still, the sensors' vertical forces add up to the weight above them within 2 % (the
+  issue's bound; measured ~0.01 %), and the ZMP of Eqs. (1)–(4) equals the contact centre of
+  pressure within 1 mm (measured ~0.05 mm: only the light sole below the sensor differs);
+* during the impact, while both feet carry load and the pelvis leans less than 5°, within 1 cm.
+  Eqs. (1)–(2) assume a flat foot; with the heel lifted by φ the sensor frame tilts and the
+  estimate drifts by ≈ d·sin φ (d = 0.04 m) plus the sole's inertia: measured ≤ 6 mm.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from client.biped_controller import LockedWaist, ModelZmpController
+from client.envs.biped import BipedEnv
+from client.remote_api import RemoteApiClient
+from client.server_process import SimServerProcess
+from client.zmp import read_zmp
+
+G = 9.81
+HEAVIEST_KG = 8.0  # heaviest ball of the fall-probability sweep
+
+
+@pytest.fixture(scope="module")
+def server():
+    with SimServerProcess(scene="biped", engine="pybullet", dt=0.01) as srv:
+        yield srv
+
+
+@pytest.fixture(scope="module")
+def sim(server):
+    client = RemoteApiClient(server.address, timeout_s=10.0)
+    sim = client.require("sim")
+    yield sim
+    client.close()
+
+
+def _call(sim, name, *args):
+    return sim.callScriptFunction(name, sim.scripttype_childscript, *args)
+
+
+def _restart(sim, ball_mass: float, release_angle_deg: float = 30.0) -> None:
+    sim.stopSimulation()
+    while sim.getSimulationState() != sim.simulation_stopped:
+        pass
+    _call(sim, "setParameter@Robot", "ball_mass", ball_mass)
+    _call(sim, "setParameter@Robot", "release_angle_deg", release_angle_deg)
+    sim.setStepping(True)
+    sim.startSimulation()
+
+
+def test_aliases_and_parameters(sim):
+    for alias in ("/waist", "/Torso", "/leftFootSensor", "/rightFootSensor", "/Ball", "/pendulumJoint"):
+        assert sim.getObject(alias) >= 0
+    assert sim.getObjectType(sim.getObject("/leftFootSensor")) == sim.object_forcesensor_type
+    prm = _call(sim, "getParameters@Robot")
+    assert 48.0 <= prm["total_mass"] <= 54.0
+    assert prm["release_angle_deg"] == 30.0
+    sim.setStepping(True)
+    sim.startSimulation()
+    with pytest.raises(Exception, match="stopped"):
+        _call(sim, "setParameter@Robot", "ball_mass", 1.0)
+    sim.stopSimulation()
+
+
+def test_standing_weight_and_zmp(sim):
+    """No ball: forces add up to the weight above the sensors, ZMP = CoP ≈ CoM projection."""
+    prm = _call(sim, "getParameters@Robot")
+    d = prm["sensor_height"]
+    _restart(sim, ball_mass=0.0)
+    for _ in range(150):  # 1.5 s: the stance settles
+        sim.step()
+    right, left = sim.getObject("/rightFootSensor"), sim.getObject("/leftFootSensor")
+    r, f_r, _ = sim.readForceSensor(right)
+    _, f_l, _ = sim.readForceSensor(left)
+    assert r == 1
+    weight = prm["mass_above_sensors"] * G
+    assert f_r[2] + f_l[2] == pytest.approx(weight, rel=0.02)
+    px, py, _ = read_zmp(sim, right, left, d)
+    cx, cy, _ = _call(sim, "getContactCoP@Robot")
+    assert math.hypot(px - cx, py - cy) < 1e-3
+    # Inside the support polygon (two soles), near the CoM's ground projection.
+    p_r, p_l = sim.getObjectPosition(right, -1), sim.getObjectPosition(left, -1)
+    half_l, half_w = prm["foot_length"] / 2, prm["foot_width"] / 2
+    assert abs(px - p_r[0]) < half_l and p_r[1] - half_w < py < p_l[1] + half_w
+    com = _call(sim, "getCenterOfMass@Robot")
+    assert math.hypot(px - com[0], py - com[1]) < 5e-3
+    sim.stopSimulation()
+
+
+def test_zmp_matches_contact_cop_during_impact(sim):
+    prm = _call(sim, "getParameters@Robot")
+    d = prm["sensor_height"]
+    right, left = sim.getObject("/rightFootSensor"), sim.getObject("/leftFootSensor")
+    pelvis = sim.getObject("/Pelvis")
+    _restart(sim, ball_mass=3.0)
+    compared, worst, hit_seen = 0, 0.0, False
+    for _ in range(150):
+        sim.step()
+        hit_seen = hit_seen or sim.getInt32Signal("ballHit") == 1
+        if not hit_seen:
+            continue
+        _, f_r, _ = sim.readForceSensor(right)
+        _, f_l, _ = sim.readForceSensor(left)
+        qx, qy, _, _ = sim.getObjectQuaternion(pelvis, -1)
+        lean = math.acos(1 - 2 * (qx * qx + qy * qy))
+        if min(f_r[2], f_l[2]) > 50.0 and lean < math.radians(5.0):
+            px, py, _ = read_zmp(sim, right, left, d)
+            cx, cy, _ = _call(sim, "getContactCoP@Robot")
+            worst = max(worst, math.hypot(px - cx, py - cy))
+            compared += 1
+    sim.stopSimulation()
+    assert hit_seen and compared > 20
+    assert worst < 1e-2, f"ZMP vs contact CoP: {worst * 1000:.1f} mm"
+
+
+def test_hit_signal(sim):
+    _restart(sim, ball_mass=3.0)
+    assert sim.getInt32Signal("ballHit") == 0
+    while sim.getInt32Signal("ballHit") != 1:
+        sim.step()
+        assert sim.getSimulationTime() < 2.0
+    t_hit = sim.getFloatSignal("ballHitTime")
+    speed = sim.getFloatSignal("ballHitSpeed")
+    prm = _call(sim, "getParameters@Robot")
+    assert 0.4 < t_hit < 1.0
+    assert speed == pytest.approx(prm["impact_speed_ideal"], rel=0.03)
+    sim.stopSimulation()
+
+
+@pytest.fixture(scope="module")
+def env(server):
+    e = BipedEnv(address=server.address)
+    yield e
+    e.close()
+
+
+def _episode(env, policy, **options) -> tuple[bool, int]:
+    obs, info = env.reset(options=options)
+    steps = 0
+    while True:
+        obs, _, terminated, truncated, info = env.step(policy(obs, info))
+        steps += 1
+        if terminated or truncated:
+            return bool(terminated), steps
+
+
+def test_locked_waist_stands_without_ball_and_falls_under_heaviest(env):
+    fallen, steps = _episode(env, LockedWaist(), ball_mass=0.0)
+    assert not fallen and steps == 300
+    fallen, _ = _episode(env, LockedWaist(), ball_mass=HEAVIEST_KG, release_angle_deg=30.0)
+    assert fallen
+
+
+def test_classical_controller_saves_what_locked_waist_cannot(env):
+    assert _episode(env, LockedWaist(), ball_mass=4.5, release_angle_deg=30.0)[0]
+    assert not _episode(env, ModelZmpController(), ball_mass=4.5, release_angle_deg=30.0)[0]
+
+
+def test_env_reset_after_hit_and_reproducible(env):
+    obs, info = env.reset(seed=3, options={"ball_mass": 3.0})
+    assert info["hit"] == 1 and info["impact_momentum"] > 0
+    obs2, _ = env.reset(seed=3, options={"ball_mass": 3.0})
+    np.testing.assert_array_equal(obs, obs2)
+    # Standing before the hit: the ZMP is at the support polygon's centre (Section 4.2).
+    _, r, *_ = env.step([0.0])
+    assert 9.9 < r <= 10.0
+
+
+def test_check_env(server):
+    from gymnasium.utils.env_checker import check_env
+
+    e = BipedEnv(address=server.address, ball_mass_range=(3.0, 6.0))
+    try:
+        check_env(e, skip_render_check=True)
+    finally:
+        e.close()
+
+
+def test_fall_probability_smoke(server, tmp_path):
+    from reproduction import fall_probability as fp
+
+    assert fp.main(["--smoke", "--sim", server.address, "--out", str(tmp_path)]) == 0
+    report = (tmp_path / "fall-probability.md").read_text()
+    assert "| locked | 4 |" in report and "Wilson" in report
+    assert (tmp_path / "fall-probability.png").stat().st_size > 0
+    lo, hi = fp.wilson_interval(0, 10)
+    assert lo == 0.0 and 0.25 < hi < 0.35
