@@ -41,18 +41,27 @@ class _Job:
     started: float = field(default_factory=time.monotonic)
 
 
-def plan(root: Path, run_specs: list[RunSpec]) -> tuple[list[RunSpec], list[RunSpec], list[RunSpec]]:
-    """Split runs into (reuse, resume, fresh) from what their run.json says."""
-    reuse, resume, fresh = [], [], []
+def plan(root: Path, run_specs: list[RunSpec]
+         ) -> tuple[list[RunSpec], list[RunSpec], list[RunSpec], list[RunSpec]]:
+    """Split runs into (reuse, resume, fresh, stale) from what their run.json says.
+
+    Stale = complete, but with another episode count or length than asked for now (the
+    hyperparameter file changed): reusing it would put mismatched runs in one figure."""
+    reuse, resume, fresh, stale = [], [], [], []
     for spec in run_specs:
-        meta = read_meta(run_dir(root, spec.task, spec.algo, spec.seed))
+        d = run_dir(root, spec.task, spec.algo, spec.seed)
+        meta = read_meta(d)
         if meta is None:
-            fresh.append(spec)
-        elif meta.get("status") == "complete":
-            reuse.append(spec)
-        else:  # running (killed hard), interrupted, server-died: a checkpoint may exist
+            # Episodes without run.json: let the trainer's --resume sort out what it can use.
+            (resume if (d / "episodes.csv").exists() else fresh).append(spec)
+        elif meta.get("status") != "complete":  # running (killed hard), interrupted, ...
             resume.append(spec)
-    return reuse, resume, fresh
+        elif (meta.get("episodes", spec.episodes), meta.get("max_episode_steps", spec.max_steps)
+              ) != (spec.episodes, spec.max_steps):
+            stale.append(spec)
+        else:
+            reuse.append(spec)
+    return reuse, resume, fresh, stale
 
 
 def train_command(spec: RunSpec, out: Path, sim: str | None, resume: bool,
@@ -126,8 +135,11 @@ def run_all(root: Path, run_specs: list[RunSpec], jobs: int | None = None,
     Raises PipelineError if a run fails (after stopping every other job).
     """
     root = Path(root)
-    reuse, resume, fresh = plan(root, run_specs)
-    todo = [(s, True) for s in resume] + [(s, False) for s in fresh]
+    reuse, resume, fresh, stale = plan(root, run_specs)
+    for spec in stale:  # kept, not deleted: it may be the only copy of an expensive run
+        d = run_dir(root, spec.task, spec.algo, spec.seed)
+        d.rename(d.with_name(f"{d.name}.stale-{time.strftime('%Y%m%d-%H%M%S')}"))
+    todo = [(s, True) for s in resume] + [(s, False) for s in fresh + stale]
     sims = list(sims or [])
     if sims:
         # One job per server at a time; JOBS can only lower that.
@@ -145,6 +157,9 @@ def run_all(root: Path, run_specs: list[RunSpec], jobs: int | None = None,
     say = bar.write if progress else (lambda m: print(m, flush=True))
     if reuse:
         say(f"reusing {len(reuse)} finished run(s) under {root / 'runs'}")
+    if stale:
+        say(f"rerunning {len(stale)} run(s) made at another scale (old ones kept as *.stale-*): "
+            + ", ".join(s.name for s in stale))
 
     def sigterm(_signo, _frame):  # make `kill` of the pipeline stop its children too
         raise KeyboardInterrupt

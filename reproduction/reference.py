@@ -59,17 +59,26 @@ def reference_scores(root: Path, max_steps: dict[str, int], address: str | None 
     path = Path(root) / CACHE
     cached = pd.read_csv(path) if path.exists() else pd.DataFrame(
         columns=["task", "max_episode_steps", "seed", "score"])
-    rows = []
+    rows, server = [], None
     try:
         for task, steps in max_steps.items():
             for seed in TASK_SEEDS[task]:
                 hit = cached[(cached.task == task) & (cached.max_episode_steps == steps)
                              & (cached.seed == seed)]
-                score = float(hit["score"].iloc[0]) if len(hit) else episode_score(
-                    task, seed, steps, address)
+                if len(hit):
+                    score = float(hit["score"].iloc[0])
+                else:
+                    if address is None:  # one local server for every episode, not one each
+                        from client.server_process import SimServerProcess
+                        server = SimServerProcess(scene="cart_table", dt=0.01)
+                        address = server.address
+                    score = episode_score(task, seed, steps, address)
                 rows.append({"task": task, "max_episode_steps": steps, "seed": seed, "score": score})
     except Exception as exc:  # noqa: BLE001 - any failure means "no line", never a failed figure
         return None, f"no classical reference line: {type(exc).__name__}: {exc}"
+    finally:
+        if server is not None:
+            server.close()
     table = pd.DataFrame(rows)
     merged = pd.concat([cached, table]).drop_duplicates(["task", "max_episode_steps", "seed"])
     Path(root).mkdir(parents=True, exist_ok=True)

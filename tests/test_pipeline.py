@@ -9,6 +9,7 @@ stopped whether the test passes or fails.
 from __future__ import annotations
 
 import hashlib
+import json
 import os
 import re
 import select
@@ -226,18 +227,22 @@ def test_biped_figures_from_smoke_runs(tmp_path):
 
 
 # ------------------------------------------------------------- fast checks, no processes
-def _write_run(root: Path, spec: runs.RunSpec, status: str) -> None:
+def _write_run(root: Path, spec: runs.RunSpec, status: str, episodes: int) -> None:
     d = runs.run_dir(root, spec.task, spec.algo, spec.seed)
     d.mkdir(parents=True)
-    (d / "run.json").write_text(f'{{"status": "{status}"}}')
+    (d / "run.json").write_text(json.dumps({"status": status, "episodes": episodes,
+                                            "max_episode_steps": spec.max_steps}))
 
 
 def test_plan_reuses_complete_resumes_cut_off_and_runs_missing(tmp_path):
     specs = runs.specs("cart-table", "smoke", ["pg"], [1, 2, 3])
-    for spec, status in zip(specs, ["complete", "interrupted", "server-died", "running"]):
-        _write_run(tmp_path, spec, status)
-    reuse, resume, fresh = pipeline.plan(tmp_path, specs)
-    assert reuse == specs[:1] and resume == specs[1:4] and fresh == specs[4:]
+    n = runs.SMOKE_EPISODES
+    for spec, status, episodes in zip(specs, ["complete", "interrupted", "server-died", "running",
+                                              "complete"], [n, n, n, n, n + 1]):
+        _write_run(tmp_path, spec, status, episodes)
+    reuse, resume, fresh, stale = pipeline.plan(tmp_path, specs)
+    assert reuse == specs[:1] and resume == specs[1:4] and stale == specs[4:5]
+    assert fresh == specs[5:]
 
 
 def _synthetic(final: dict[str, float]) -> pd.DataFrame:
