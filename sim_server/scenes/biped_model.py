@@ -18,7 +18,7 @@ Why these numbers (the paper gives none beyond "ASIMO"):
   below the sensor is kept light (0.2 kg) because Eqs. (1)–(2) assume the sensor sees the whole
   ground reaction; the sole's weight is the only (small, static) error left.
 * Joint heights (ankle 0.09, knee 0.40, hip 0.70, waist 0.80, shoulder 1.10, head top 1.30 m)
-  follow ASIMO's short-legged proportions; the CoM stands at about 0.75 m, above the foot centre,
+  follow ASIMO's short-legged proportions; the CoM stands at 0.72 m, above the foot centre,
   so standing still puts the ZMP at the centre of the support polygon (Section 4.2).
 * Pendulum: a 1.0 m rod of 0.02 kg ("hard and the weight is negligible", Section 3.1) carrying an
   iron ball, released 30° above horizontal (Fig. 3a). Its centre at the bottom of the swing is at

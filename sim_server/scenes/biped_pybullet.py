@@ -187,7 +187,8 @@ class PybulletBiped(PybulletEngine):
         if name not in self.parameters:
             raise EngineError(f"unknown biped parameter {name!r} (known: {', '.join(self.parameters)}).")
         value = float(value)
-        if not math.isfinite(value) or (name != "release_angle_deg" and value < 0.0):
+        bad_angle = name == "release_angle_deg" and not -90.0 <= value <= 90.0
+        if not math.isfinite(value) or bad_angle or (name != "release_angle_deg" and value < 0.0):
             raise EngineError(f"invalid value {value!r} for {name}.")
         self.parameters[name] = value
         if name in ("ball_mass", "release_angle_deg"):
