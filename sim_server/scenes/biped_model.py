@@ -26,6 +26,12 @@ Why these numbers (the paper gives none beyond "ASIMO"):
   v = sqrt(2 g L (1 + sin 30°)) ≈ 5.4 m/s. The ball's radius is that of a 5 kg solid iron ball
   (ρ = 7870 kg/m³, r ≈ 0.053 m) and stays fixed when the mass is swept, so that the contact
   geometry does not change with the mass (lighter balls are then hollow iron shells).
+
+Calibration (``reproduction/fall_probability.py``, 105 impacts, 3–8 kg × 0–30° release): with the
+waist locked the robot stands up to an impact momentum of ≈ 17 N·s and falls in 86 % of the sweep;
+the model-ZMP waist controller (``client/biped_controller.py``) keeps it up to ≈ 30 N·s (18 %
+falls). The default ball, 5 kg from 30° (≈ 27 N·s), therefore always topples a locked robot and is
+saved by a good waist strategy: the regime in which learning can matter.
 """
 from __future__ import annotations
 
