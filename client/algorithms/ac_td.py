@@ -33,6 +33,7 @@ class ACTD(TFAgent):
         with tf1.variable_scope("v", reuse=tf1.AUTO_REUSE):
             v = mlp(self.obs_ph, hp["critic_hidden"], 1, "net", hp["activation"])[:, 0]
             v_next = mlp(self.next_obs_ph, hp["critic_hidden"], 1, "net", hp["activation"])[:, 0]
+        self.v, self.v_next = v, v_next
         q_hat = self.rew_ph + hp["gamma"] * (1.0 - self.term_ph) * tf.stop_gradient(v_next)  # Eq. (15)
         self.delta = q_hat - v                                                              # Eq. (10)
         logp = gaussian_log_prob(self.act_ph, self.mu, self.log_std)

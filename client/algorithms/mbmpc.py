@@ -7,7 +7,8 @@ current dataset D (refit before every training phase). Loss, Eq. (22):
 (the paper prints the norm unsquared; Nagabandi et al. and every implementation square it.)
 
 Controller: at every step, sample N candidate sequences of H actions uniformly in the action box,
-roll all of them through the model from the current state (ALL N x H predictions in ONE
+(`candidate_scale` = 1 is the whole box, as in Nagabandi et al.; smaller samples a centred
+sub-box), roll all of them through the model from the current state (ALL N x H predictions in ONE
 Session.run: the H steps are unrolled in the graph), score each with the task's reward computed
 in-graph on the predicted states, and execute the first action of the best sequence.
 
@@ -99,10 +100,15 @@ class MBMPC(TFAgent):
     def plan(self, obs: np.ndarray) -> np.ndarray:
         """Random shooting: the first action of the best of N sampled H-step sequences."""
         hp = self.hp
-        cand = self.rng.uniform(self.act_low, self.act_high,
+        scale = hp["candidate_scale"]
+        cand = self.rng.uniform(scale * self.act_low, scale * self.act_high,
                                 (hp["n_candidates"], hp["horizon"], self.act_dim)).astype(np.float32)
-        return self.sess.run(self.best_action, {self.s0_ph: np.asarray(obs, np.float32),
-                                                self.cand_ph: cand})
+        return self.plan_candidates(obs, cand)[0]
+
+    def plan_candidates(self, obs: np.ndarray, candidates: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(first action of the best candidate, predicted returns of all), one Session.run."""
+        return self.sess.run([self.best_action, self.returns],
+                             {self.s0_ph: np.asarray(obs, np.float32), self.cand_ph: candidates})
 
     def act(self, obs: np.ndarray, explore: bool = True) -> np.ndarray:
         if self.episodes < self.hp["random_episodes"]:

@@ -6,6 +6,7 @@ params:
   batch_size: {value: 16, source: "Table 1 (batch size)"}
   buffer_size: {value: 10000, source: "Table 1 (buffer size)"}
   n_candidates: {value: 200, source: "Table 1 (number of candidate action sequences)"}
+  candidate_scale: {value: 1.0, source: "assumption: candidates uniform over the whole action box, as Nagabandi et al. 2018 (the paper's [25])"}
   horizon: {value: 20, source: "Table 1 (number of actions per candidate action sequence)"}
   hidden: {value: [800, 400], source: "Table 1 (neurons on input layer 800, on hidden layer 400)"}
   activation: {value: relu, source: "assumption: Nagabandi et al. 2018 (the paper's [25]) use ReLU"}

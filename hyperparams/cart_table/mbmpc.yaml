@@ -6,6 +6,7 @@ params:
   batch_size: {value: 16, source: "assumption: Table 1's biped value reused"}
   buffer_size: {value: 10000, source: "assumption: Table 1's biped value reused"}
   n_candidates: {value: 200, source: "assumption: Table 1's biped value reused"}
+  candidate_scale: {value: 1.0, source: "assumption: candidates uniform over the whole action box, as Nagabandi et al. 2018 (the paper's [25])"}
   horizon: {value: 10, source: "assumption: 0.1 s of look-ahead, half of Table 1's 20, to keep planning cheap"}
   hidden: {value: [128, 128], source: "assumption: smaller than Table 1's 800/400 (biped) to fit the run budget: 5-d state, 1-d action"}
   activation: {value: relu, source: "assumption: Nagabandi et al. 2018 use ReLU"}

@@ -1,0 +1,191 @@
+"""Known-answer tests of the algorithms' arithmetic: Eqs. (9), (14), (15), (17)-(18), (21)/soft
+replacement, (22), and random-shooting MPC under a known model."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from client.algorithms import common
+from client.algorithms.common import mc_targets, reward_to_go, td_target, tf, tf1
+from client.hparams import load
+
+TINY = {"hidden": [8], "critic_hidden": [8], "activation": "tanh", "init_log_std": -1.0,
+        "lr": 1e-3, "lr_actor": 1e-3, "lr_critic": 1e-3, "gamma": 0.9, "entropy_coef": 0.0,
+        "obs_scale": [1.0, 1.0]}
+
+
+def test_reward_to_go_eq9():
+    # r = (1, 2, 3), gamma = 0.5: (1 + 0.5*2 + 0.25*3, 2 + 0.5*3, 3)
+    np.testing.assert_allclose(reward_to_go(np.array([1.0, 2.0, 3.0]), 0.5), [2.75, 3.5, 3.0])
+    np.testing.assert_allclose(reward_to_go(np.ones(4), 1.0), [4, 3, 2, 1])
+
+
+def test_mc_targets_eq14_bootstrap_and_terminal():
+    # Q̂_t = sum_{t'} gamma^(t'-t) r_t' + gamma^(T'-t) V(s_T'), r = (1, 2), V(s_T') = 4, gamma = 0.5
+    np.testing.assert_allclose(mc_targets(np.array([1.0, 2.0]), 4.0, 0.5), [1 + 1 + 1, 2 + 2])
+    # a terminated segment has no bootstrap term: reward-to-go
+    np.testing.assert_allclose(mc_targets(np.array([1.0, 2.0]), 0.0, 0.5), [2.0, 2.0])
+
+
+def test_td_target_eq15():
+    np.testing.assert_allclose(td_target(np.array([1.0, 1.0]), np.array([2.0, 2.0]), 0.9,
+                                         np.array([0.0, 1.0])), [2.8, 1.0])
+
+
+def test_ac_td_graph_delta_is_eq15_minus_v():
+    from client.algorithms.ac_td import ACTD
+    ag = ACTD(2, 1, [-1.0], [1.0], TINY, seed=3)
+    s, s2 = np.array([[0.3, -0.2]], np.float32), np.array([[0.1, 0.4]], np.float32)
+    v, v2 = ag.sess.run([ag.v, ag.v_next], {ag.obs_ph: s, ag.next_obs_ph: s2})
+    for term in (0.0, 1.0):
+        delta = ag.sess.run(ag.delta, {ag.obs_ph: s, ag.next_obs_ph: s2, ag.rew_ph: [0.7],
+                                       ag.term_ph: [term]})
+        np.testing.assert_allclose(delta, 0.7 + 0.9 * (1 - term) * v2 - v, rtol=1e-5)
+    ag.close()
+
+
+def test_ppo_clipping_eqs17_18():
+    g = tf.Graph()
+    with g.as_default():
+        ratio = tf.constant([0.5, 1.5, 1.0, 0.5, 1.5], tf.float32)
+        adv = tf.constant([1.0, 1.0, -1.0, -1.0, -1.0], tf.float32)
+        obj_terms = tf.minimum(ratio * adv, tf.clip_by_value(ratio, 0.8, 1.2) * adv)
+        obj = common.ppo_clip_objective(ratio, adv, 0.2)
+        grad = tf.gradients(obj, ratio)[0]
+        with tf1.Session() as sess:
+            terms, value, gr = sess.run([obj_terms, obj, grad])
+    # A>0: min(r, clip(r)) -> 0.5 (unclipped below), 1.2 (clipped above);
+    # A<0: -1 at r = 1; -0.8 at r = 0.5 (clipped: no gain from lowering r further); -1.5 at r = 1.5
+    np.testing.assert_allclose(terms, [0.5, 1.2, -1.0, -0.8, -1.5], rtol=1e-6)
+    np.testing.assert_allclose(value, np.mean([0.5, 1.2, -1.0, -0.8, -1.5]), rtol=1e-6)
+    # clipped terms have zero gradient; the others d/dr = A / 5
+    np.testing.assert_allclose(gr, [0.2, 0.0, -0.2, 0.0, -0.2], atol=1e-7)
+
+
+def test_ppo_ratio_of_identical_policies_is_one():
+    from client.algorithms.ppo import PPO
+    hp = dict(TINY, clip_eps=0.2, batch_steps=10 ** 9, actor_iters=1, critic_iters=1,
+              normalize_adv=False)
+    ag = PPO(2, 1, [-1.0], [1.0], hp, seed=0)
+    s, a = np.random.default_rng(0).normal(size=(5, 2)).astype(np.float32), np.zeros((5, 1), np.float32)
+    logp = ag.sess.run(ag.logp, {ag.obs_ph: s, ag.act_ph: a})
+    loss = ag.sess.run(ag.actor_loss, {ag.obs_ph: s, ag.act_ph: a, ag.logp_old_ph: logp,
+                                       ag.adv_ph: np.arange(5, dtype=np.float32)})
+    assert loss == pytest.approx(-2.0, rel=1e-5)      # -(mean of A) when r = 1
+    ag.close()
+
+
+def test_soft_target_update():
+    g = tf.Graph()
+    with g.as_default():
+        t = tf1.get_variable("t", [2], initializer=tf1.zeros_initializer())
+        s = tf1.get_variable("s", [2], initializer=tf1.ones_initializer())
+        ops = common.soft_update_ops([t], [s], 0.01)
+        with tf1.Session() as sess:
+            sess.run(tf1.global_variables_initializer())
+            for _ in range(10):
+                sess.run(ops)
+            np.testing.assert_allclose(sess.run(t), 1 - 0.99 ** 10, rtol=1e-5)
+
+
+def test_ddpg_update_moves_targets_by_tau():
+    from client.algorithms.ddpg import DDPG
+    hp = load("cart_table", "ddpg").params
+    hp = dict(hp, obs_scale=[1.0] * 5, learn_start=8, actor_warmup=0)
+    ag = DDPG(5, 1, [-50.0], [50.0], hp, seed=1)
+    before = ag.sess.run(ag.src_vars + ag.targ_vars)
+    n = len(ag.src_vars)
+    assert all(np.array_equal(before[i], before[n + i]) for i in range(n))   # hard copy at start
+    rng = np.random.default_rng(0)
+    for _ in range(8):
+        o = rng.normal(size=5).astype(np.float32)
+        ag.observe(o, ag.act(o), 1.0, o * 0.9, False, False)                 # 8th triggers 1 update
+    after = ag.sess.run(ag.src_vars + ag.targ_vars)
+    for i in range(n):                       # theta' = (1 - tau) theta'_old + tau theta_new
+        np.testing.assert_allclose(after[n + i], 0.99 * before[n + i] + 0.01 * after[i],
+                                   rtol=1e-4, atol=1e-6)
+    assert ag.learn_steps == 1
+    ag.close()
+
+
+def _mbmpc(obs_dim=2, act_dim=1, **kw):
+    from client.algorithms.mbmpc import MBMPC
+    hp = {"lr": 1e-2, "batch_size": 64, "buffer_size": 5000, "n_candidates": 6, "horizon": 3,
+          "candidate_scale": 1.0, "hidden": [16], "activation": "relu", "reward": "biped",
+          "random_episodes": 1, "train_steps": 0}
+    hp.update(kw)
+    return MBMPC(obs_dim, act_dim, [-1.0] * act_dim, [1.0] * act_dim, hp, seed=0)
+
+
+def test_eq22_loss_falls_on_a_linear_system():
+    ag = _mbmpc(hidden=[32, 32], train_steps=400)
+    rng = np.random.default_rng(1)
+    A, B = np.array([[0.9, 0.1], [-0.2, 0.95]]), np.array([[0.5], [-0.3]])
+    for _ in range(2000):
+        s, a = rng.normal(size=2), rng.uniform(-1, 1, 1)
+        ag.observe(s, a, 0.0, A @ s + B @ a, False, False)
+    d = ag.data
+    feed = {ag.s_ph: d.obs[:d.count], ag.a_ph: d.act[:d.count], ag.s2_ph: d.next_obs[:d.count]}
+    ag.hp["train_steps"] = 0
+    ag.fit()                                   # normalisation statistics only
+    before = ag.sess.run(ag.loss, feed)
+    ag.hp["train_steps"] = 400
+    ag.fit()
+    after = ag.sess.run(ag.loss, feed)
+    assert after < 0.05 * before, (before, after)
+    ag.close()
+
+
+def test_mpc_picks_the_best_sequence_under_a_known_model():
+    # A one-hidden-layer ReLU net computes x M exactly with W0 = [I, -I], W1 = [M; -M]:
+    # the model is s' = s + (a, 0) (normalisation statistics identity).
+    ag = _mbmpc(hidden=[6], n_candidates=50, horizon=4)
+    st = ag.state_dict()
+    M = np.array([[0, 0], [0, 0], [1, 0]], np.float32)
+    st["tf"]["model/dynamics/l0/w:0"] = np.hstack([np.eye(3), -np.eye(3)]).astype(np.float32)
+    st["tf"]["model/dynamics/l0/b:0"] = np.zeros(6, np.float32)
+    st["tf"]["model/dynamics/out/w:0"] = np.vstack([M, -M])
+    st["tf"]["model/dynamics/out/b:0"] = np.zeros(2, np.float32)
+    ag.load_state_dict(st)
+    s0 = np.array([0.7, 0.2], np.float32)
+    cand = np.random.default_rng(5).uniform(-1, 1, (50, 4, 1)).astype(np.float32)
+    first, returns = ag.plan_candidates(s0, cand)
+    px = s0[0] + np.cumsum(cand[:, :, 0], axis=1)               # p_x after each step
+    expected = np.sum(-px ** 2 - s0[1] ** 2 + 10.0, axis=1)      # Eq. (24) summed over H
+    np.testing.assert_allclose(returns, expected, rtol=1e-5)
+    np.testing.assert_allclose(first, cand[np.argmax(expected), 0])
+    ag.close()
+
+
+def test_mpc_cart_table_reward_stops_after_15_degrees():
+    from client.algorithms.mbmpc import _reward_cart_table
+    g = tf.Graph()
+    with g.as_default():
+        th = np.deg2rad([0.0, 10.0, 16.0])
+        s = tf.constant(np.stack([np.cos(th), np.sin(th), 0 * th, 0 * th, 0 * th], 1), tf.float32)
+        r, ok = _reward_cart_table(s, np.deg2rad(15.0))
+        with tf1.Session() as sess:
+            r, ok = sess.run([r, ok])
+    np.testing.assert_allclose(r, 1.0 / (th ** 2 + 1.0), rtol=1e-5)    # Eq. (23), rad
+    np.testing.assert_array_equal(ok, [1, 1, 0])
+
+
+def test_save_restore_round_trip(tmp_path):
+    from client.algorithms.ddpg import DDPG
+    hp = dict(load("cart_table", "ddpg").params, learn_start=4, actor_warmup=0)
+    a, b = DDPG(5, 1, [-50.0], [50.0], hp, seed=1), DDPG(5, 1, [-50.0], [50.0], hp, seed=2)
+    rng = np.random.default_rng(0)
+    obs = rng.normal(size=(10, 5)).astype(np.float32)
+    for o in obs[:6]:
+        a.observe(o, a.act(o), 1.0, o, False, False)
+    a.save(tmp_path)
+    b.restore(tmp_path)
+    for o in obs[6:]:                      # identical continuation: same noise, same updates
+        xa, xb = a.act(o), b.act(o)
+        np.testing.assert_array_equal(xa, xb)
+        a.observe(o, xa, 1.0, o, False, False)
+        b.observe(o, xb, 1.0, o, False, False)
+    for x, y in zip(a.sess.run(a._vars), b.sess.run(b._vars)):
+        np.testing.assert_array_equal(x, y)
+    assert a.sigma == b.sigma
+    a.close(), b.close()
