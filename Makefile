@@ -27,3 +27,11 @@ clean:
 	rm -rf results
 
 include reproduction/makefile.mk
+
+# Fall probability of the biped over a sweep of ball mass and release height (issue 5):
+# waist locked, the classical model-ZMP controller, and trained agents given as DDPG=DIR MBMPC=DIR.
+.PHONY: fall-probability fall-probability-smoke
+fall-probability: $(STAMP)
+	$(PY) -m reproduction.fall_probability --out results $(if $(DDPG),--ddpg $(DDPG)) $(if $(MBMPC),--mbmpc $(MBMPC))
+fall-probability-smoke: $(STAMP)
+	$(PY) -m reproduction.fall_probability --smoke --out results/smoke
