@@ -112,8 +112,9 @@ def figure_10(df: pd.DataFrame, out_dir: Path, ref: dict[str, float] | None = No
             ax.set_title(TASK_LABELS[task])
             ax.set_xlabel("Episode")
         axes[0].set_ylabel("Mean running score (3 runs)")
-        axes[1].legend(loc="best", frameon=False)
-        fig.tight_layout()
+        handles, labels = axes[0].get_legend_handles_labels()
+        fig.legend(handles, labels, loc="lower center", ncol=len(labels), frameon=False)
+        fig.tight_layout(rect=(0, 0.08, 1, 1))
         return _save(fig, _with_reference(table, ref), Path(out_dir), "figure-10")
 
 
