@@ -74,7 +74,11 @@ def main(argv: list[str] | None = None) -> int:
               f"{len(report['ran'])} run, in {time.monotonic() - t0:.1f} s", flush=True)
     if not wanted:
         return 0
-    df = runs.load_episodes(root, specs)
+    try:
+        df = runs.load_episodes(root, specs)
+    except FileNotFoundError as exc:
+        print(f"nothing to draw: {exc}", file=sys.stderr)
+        return 1
     gone = runs.missing(root, specs)
     header = [f"scale: {args.scale}; runs under `{root / 'runs'}`",
               f"complete runs: {len(specs) - len(gone)} of {len(specs)}"

@@ -212,7 +212,13 @@ def run_all(root: Path, run_specs: list[RunSpec], jobs: int | None = None,
         say("interrupted: stopping every job (finished runs are kept; rerun to resume)")
         raise
     finally:
-        _stop(running)
-        signal.signal(signal.SIGTERM, previous)
-        bar.close()
+        # A second Ctrl-C while stopping would orphan the jobs; stopping is bounded by GRACE_S.
+        previous_int = signal.signal(signal.SIGINT, signal.SIG_IGN)
+        signal.signal(signal.SIGTERM, signal.SIG_IGN)
+        try:
+            _stop(running)
+        finally:
+            signal.signal(signal.SIGINT, previous_int)
+            signal.signal(signal.SIGTERM, previous)
+            bar.close()
     return report
