@@ -10,6 +10,7 @@ started; on Ctrl-C, SIGTERM or a failed job, every group is stopped before we re
 """
 from __future__ import annotations
 
+import json
 import os
 import signal
 import subprocess
@@ -20,7 +21,7 @@ from pathlib import Path
 
 from tqdm import tqdm
 
-from .runs import REPO, RunSpec, read_meta, run_dir
+from .runs import REPO, RunSpec, param_values, read_meta, run_dir
 
 EXIT_SERVER_DIED = 3  # client.train's contract
 MAX_SERVER_RETRIES = 2
@@ -45,8 +46,9 @@ def plan(root: Path, run_specs: list[RunSpec]
          ) -> tuple[list[RunSpec], list[RunSpec], list[RunSpec], list[RunSpec]]:
     """Split runs into (reuse, resume, fresh, stale) from what their run.json says.
 
-    Stale = complete, but with another episode count or length than asked for now (the
-    hyperparameter file changed): reusing it would put mismatched runs in one figure."""
+    Stale = complete, but made with another episode count, episode length or agent
+    hyperparameters than the files say now: reusing it would put mismatched runs in one
+    figure. (A change of code alone does not make a run stale; move results/runs aside.)"""
     reuse, resume, fresh, stale = [], [], [], []
     for spec in run_specs:
         d = run_dir(root, spec.task, spec.algo, spec.seed)
@@ -57,11 +59,21 @@ def plan(root: Path, run_specs: list[RunSpec]
         elif meta.get("status") != "complete":  # running (killed hard), interrupted, ...
             resume.append(spec)
         elif (meta.get("episodes", spec.episodes), meta.get("max_episode_steps", spec.max_steps)
-              ) != (spec.episodes, spec.max_steps):
+              ) != (spec.episodes, spec.max_steps) or _params_changed(meta, spec):
             stale.append(spec)
         else:
             reuse.append(spec)
     return reuse, resume, fresh, stale
+
+
+def _params_changed(meta: dict, spec: RunSpec) -> bool:
+    recorded = (meta.get("hyperparameters") or {}).get("params")
+    now = param_values(spec.task, spec.algo)
+    if recorded is None or now is None:  # nothing to compare with: trust the run
+        return False
+    recorded = {k: (v.get("value") if isinstance(v, dict) else v) for k, v in recorded.items()}
+    # Through JSON both ways, so 1e-3 from YAML and 0.001 from run.json compare equal.
+    return json.loads(json.dumps(recorded)) != json.loads(json.dumps(now))
 
 
 def train_command(spec: RunSpec, out: Path, sim: str | None, resume: bool,

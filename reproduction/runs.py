@@ -87,6 +87,16 @@ def paper_scale(task: str, algo: str, hyperparams: Path = HYPERPARAMS) -> tuple[
         raise ValueError(f"{path}: needs run.episodes.value and run.max_episode_steps.value") from exc
 
 
+def param_values(task: str, algo: str, hyperparams: Path | None = None) -> dict | None:
+    """The agent's hyperparameter values as the file says now, or None without a file."""
+    family = "biped" if task == "biped" else "cart_table"
+    path = Path(hyperparams or HYPERPARAMS) / family / f"{algo}.yaml"
+    if not path.exists():
+        return None
+    params = (yaml.safe_load(path.read_text()) or {}).get("params") or {}
+    return {k: (v.get("value") if isinstance(v, dict) else v) for k, v in params.items()}
+
+
 def specs(group: str, scale: str, algos: list[str] | None = None, seeds: list[int] | None = None,
           hyperparams: Path = HYPERPARAMS) -> list[RunSpec]:
     """Every run a figure group needs; `algos`/`seeds` narrow it (for tests and partial reruns)."""

@@ -245,6 +245,20 @@ def test_plan_reuses_complete_resumes_cut_off_and_runs_missing(tmp_path):
     assert fresh == specs[5:]
 
 
+def test_a_run_made_with_other_hyperparameters_is_stale(tmp_path):
+    spec = runs.specs("cart-table", "smoke", ["ddpg"], [1])[0]
+    d = runs.run_dir(tmp_path, spec.task, spec.algo, spec.seed)
+    d.mkdir(parents=True)
+    params = runs.param_values(spec.task, spec.algo)
+    meta = {"status": "complete", "episodes": spec.episodes, "max_episode_steps": spec.max_steps,
+            "hyperparameters": {"params": {k: {"value": v} for k, v in params.items()}}}
+    (d / "run.json").write_text(json.dumps(meta))
+    assert pipeline.plan(tmp_path, [spec])[0] == [spec]  # same values: reused
+    meta["hyperparameters"]["params"]["gamma"] = {"value": 0.5}
+    (d / "run.json").write_text(json.dumps(meta))
+    assert pipeline.plan(tmp_path, [spec])[3] == [spec]  # changed: stale
+
+
 def _synthetic(final: dict[str, float]) -> pd.DataFrame:
     """Three runs of three episodes per algorithm and task, ending at the given score."""
     rows = []
