@@ -10,6 +10,7 @@ started; on Ctrl-C, SIGTERM or a failed job, every group is stopped before we re
 """
 from __future__ import annotations
 
+import fcntl
 import json
 import os
 import signal
@@ -147,6 +148,19 @@ def run_all(root: Path, run_specs: list[RunSpec], jobs: int | None = None,
     Raises PipelineError if a run fails (after stopping every other job).
     """
     root = Path(root)
+    root.mkdir(parents=True, exist_ok=True)
+    with open(root / ".pipeline.lock", "w") as lock:
+        # `make -j figure-9 figure-10` would otherwise start the same runs twice.
+        try:
+            fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            print(f"waiting for another pipeline working in {root}", flush=True)
+            fcntl.flock(lock, fcntl.LOCK_EX)
+        return _run_locked(root, run_specs, jobs, sims, engine, train_module, progress)
+
+
+def _run_locked(root: Path, run_specs: list[RunSpec], jobs: int | None, sims: list[str] | None,
+                engine: str | None, train_module: str, progress: bool) -> dict[str, list[str]]:
     reuse, resume, fresh, stale = plan(root, run_specs)
     for spec in stale:  # kept, not deleted: it may be the only copy of an expensive run
         d = run_dir(root, spec.task, spec.algo, spec.seed)
