@@ -166,9 +166,31 @@ def test_env_reset_after_hit_and_reproducible(env):
     assert info["hit"] == 1 and info["impact_momentum"] > 0
     obs2, _ = env.reset(seed=3, options={"ball_mass": 3.0})
     np.testing.assert_array_equal(obs, obs2)
-    # Standing before the hit: the ZMP is at the support polygon's centre (Section 4.2).
-    _, r, *_ = env.step([0.0])
-    assert 9.9 < r <= 10.0
+    # Eq. (24) in cm (the env's default) of the ZMP the observation reports in metres.
+    assert env.zmp_unit == "cm"
+    obs, r, *_ = env.step([0.0])
+    px, py = float(obs[0]), float(obs[1])
+    assert r == pytest.approx(10.0 - (100.0 * px) ** 2 - (100.0 * py) ** 2, abs=1e-3)  # obs is float32
+    # Metres: just after a hit from behind the ZMP lies ahead of the centre, within the soles up
+    # to the estimate's 1 cm impact tolerance (module doc; the heel lifts).
+    half_l, half_w = env.params["foot_length"] / 2, env.params["foot_width"] / 2
+    assert 0.0 < px <= half_l + 1e-2 and abs(py) <= half_w + 1e-2
+
+
+def test_first_reset_of_a_fresh_server_equals_later_ones():
+    """Regression: the first seeded reset after the server started used to differ (5th digit)
+    from every later one; an episode in between (the heaviest ball, a fall) must not matter."""
+    e = BipedEnv(zmp_unit="m")
+    try:
+        first, _ = e.reset(seed=3, options={"ball_mass": 3.0})
+        again, _ = e.reset(seed=3, options={"ball_mass": 3.0})
+        fallen, _ = _episode(e, LockedWaist(), ball_mass=HEAVIEST_KG, release_angle_deg=30.0)
+        after_fall, _ = e.reset(seed=3, options={"ball_mass": 3.0})
+    finally:
+        e.close()
+    assert fallen
+    np.testing.assert_array_equal(first, again)
+    np.testing.assert_array_equal(first, after_fall)
 
 
 def test_check_env(server):

@@ -11,10 +11,12 @@ import math
 import time
 
 import numpy as np
+import pybullet as p
 import pytest
 from scipy.linalg import expm
 
 from client.controllers import CartTableLQR, linearized_model
+from sim_server.engines.pybullet_base import PybulletEngine
 from sim_server.engines.base import JOINT_PRISMATIC, JOINT_REVOLUTE, OBJECT_JOINT, OBJECT_SHAPE, EngineError
 from sim_server.engines.registry import create_engine
 from sim_server.scenes.cart_table_params import CartTableParams
@@ -235,3 +237,47 @@ def test_external_wrenches_agree():
     ref, pb, unpushed = outs
     assert np.abs(pb[:, [0, 2]] - ref[:, [0, 2]]).max() < TOL_THETA
     assert np.abs(unpushed[:, 0] - ref[:, 0]).max() > 0.1
+
+
+def test_fresh_pybullet_engine_first_run_equals_later_runs():
+    """The first run after construction is bit-identical to later ones (saveState/restoreState)."""
+    e = PybulletCartTable()
+    try:
+        runs = [run(e, math.radians(1.0), STEPS[:30]) for _ in range(3)]
+    finally:
+        e.close()
+    assert np.array_equal(runs[0], runs[1]) and np.array_equal(runs[1], runs[2])
+
+
+class _BoxOnPlane(PybulletEngine):
+    """Minimal contact scene for the base class: a box resting on a plane."""
+
+    def build(self) -> None:
+        cid = self.client
+        p.createMultiBody(0.0, p.createCollisionShape(p.GEOM_PLANE, physicsClientId=cid), physicsClientId=cid)
+        box = p.createCollisionShape(p.GEOM_BOX, halfExtents=[0.1, 0.1, 0.1], physicsClientId=cid)
+        body = p.createMultiBody(1.0, box, basePosition=[0.0, 0.0, 0.1], physicsClientId=cid)
+        self.add_shape("Box", body)
+
+
+def test_fresh_pybullet_contact_scene_first_run_equals_later_runs():
+    """Contacts: restoreState only rewrites the manifolds the snapshot holds, so the first run's
+    final contacts (and their warm-start impulses) used to leak into every later run: the first
+    reset of a fresh biped server differed from the rest. The box stays put (pushed below the
+    friction limit), so its contact points persist from one run to the next."""
+    e = _BoxOnPlane()
+
+    def one_run() -> list:
+        e.start()
+        for k in range(40):
+            e.add_force_and_torque(0, [2.0 if k < 20 else -2.0, 0.0, -5.0], None)
+            e.step(DT)
+        out = e.get_object_pose(0) + e.get_object_velocity(0)
+        e.stop()
+        return out
+
+    try:
+        runs = [one_run() for _ in range(3)]
+    finally:
+        e.close()
+    assert runs[0] == runs[1] == runs[2]

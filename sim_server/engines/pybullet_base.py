@@ -10,8 +10,9 @@ Semantics (CoppeliaSim's conventions: SI units, radians, world frame z up, quate
 * A pass of ``dt`` seconds is ``substeps`` pybullet steps of ``dt / substeps`` each; the time step
   is re-set whenever ``dt`` changes. Commands are re-applied before every substep, because
   pybullet clears joint torques and external forces after each ``stepSimulation``.
-* ``start()`` snapshots the world (``saveState``) and the joint commands; ``stop()`` restores both,
-  so a run always ends where it started. Setters used while stopped change the scene itself, hence
+* ``start()`` snapshots the world (``saveState``, after a collision pass so the snapshot holds
+  the contact manifolds too) and the joint commands; ``stop()`` restores both, so a run always
+  ends where it started and every run from the same scene is bit-identical, the first included. Setters used while stopped change the scene itself, hence
   the start of the next run (e.g. ``set_joint_position`` = initial condition).
 * Joint control modes are fixed per joint when the scene registers it:
   ``passive`` (free joint, motor disabled), ``force`` (the commanded force/torque is applied every
@@ -173,6 +174,11 @@ class PybulletEngine(Engine):
         """Snapshot world state and joint commands; the scene as set while stopped is the start."""
         if self._state_id is not None:
             p.removeState(self._state_id, physicsClientId=self.client)
+        # restoreState only overwrites the contact manifolds the snapshot holds; it does not drop
+        # others. A world that never ran collision detection has none, so without this the first
+        # run's final contacts (and their warm-start impulses) would survive stop() and seed every
+        # later run, which would then differ from the first. Fresh manifolds make each start alike.
+        p.performCollisionDetection(physicsClientId=self.client)
         self._state_id = p.saveState(physicsClientId=self.client)
         for e in self._entries:
             e.commands = {
