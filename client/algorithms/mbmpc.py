@@ -18,7 +18,8 @@ steps at the end of every episode from the last random one on.
 
 Task rewards in-graph (`reward` hyperparameter):
     cart_table: theta = atan2(sin, cos); r = 1/(theta² + 1) (Eq. 23), 0 once |theta| > limit (15°)
-    biped:      r = -p_x² - p_y² + 10 (Eq. 24)
+    biped:      r = -p_x² - p_y² + 10 (Eq. 24), p = `zmp_scale` x the observed ZMP (the env
+                observes metres and rewards centimetres: zmp_scale = 100)
 """
 from __future__ import annotations
 
@@ -27,13 +28,14 @@ import numpy as np
 from .common import ReplayBuffer, TFAgent, mlp, tf, tf1
 
 
-def _reward_cart_table(s: tf.Tensor, theta_limit: float) -> tuple[tf.Tensor, tf.Tensor]:
+def _reward_cart_table(s: tf.Tensor, theta_limit: float, zmp_scale: float = 1.0) -> tuple[tf.Tensor, tf.Tensor]:
     theta = tf.atan2(s[:, 1], s[:, 0])
     return 1.0 / (tf.square(theta) + 1.0), tf.cast(tf.abs(theta) <= theta_limit, tf.float32)  # Eq. (23)
 
 
-def _reward_biped(s: tf.Tensor, theta_limit: float) -> tuple[tf.Tensor, tf.Tensor]:
-    r = -tf.square(s[:, 0]) - tf.square(s[:, 1]) + 10.0                                     # Eq. (24)
+def _reward_biped(s: tf.Tensor, theta_limit: float, zmp_scale: float = 1.0) -> tuple[tf.Tensor, tf.Tensor]:
+    px, py = zmp_scale * s[:, 0], zmp_scale * s[:, 1]       # observation in m, reward unit (cm)
+    r = -tf.square(px) - tf.square(py) + 10.0                                    # Eq. (24)
     return r, tf.ones_like(r)
 
 
@@ -84,7 +86,7 @@ class MBMPC(TFAgent):
             ret, alive = tf.zeros([n]), tf.ones([n])
             for t in range(h):
                 s = s + model(s, self.cand_ph[:, t]) * st["d_std"] + st["d_mean"]
-                r, ok = reward_fn(s, limit)
+                r, ok = reward_fn(s, limit, hp.get("zmp_scale", 1.0))
                 alive = alive * ok
                 ret = ret + alive * r
             self.returns = ret

@@ -3,17 +3,17 @@
 algorithm: ddpg
 task_family: cart_table
 params:
-  lr_actor: {value: 1.0e-3, source: "assumption: Table 1's biped value reused for the cart-table"}
+  lr_actor: {value: 1.0e-5, source: "assumption: Table 1's 1e-3 (and 1e-4) let the actor saturate the force on the critic's early slope and stay there (measured: 9-step episodes); 1e-5 does not"}
   lr_critic: {value: 1.0e-3, source: "assumption: Table 1's biped value reused for the cart-table"}
-  gamma: {value: 0.9, source: "assumption: Table 1's biped value reused for the cart-table"}
+  gamma: {value: 0.99, source: "assumption: a 1 s horizon, the time scale of a fall; Table 1's 0.9 (biped) sees 0.1 s ahead"}
   tau: {value: 0.01, source: "assumption: Table 1's biped value reused for the cart-table"}
-  batch_size: {value: 8, source: "assumption: Table 1's biped value reused for the cart-table"}
+  batch_size: {value: 32, source: "assumption: Table 1's 8 (biped) is noisier; 32 costs ~0.1 ms more per update"}
   buffer_size: {value: 5000, source: "assumption: Table 1's biped value reused for the cart-table"}
   actor_hidden: {value: 400, source: "assumption: Table 1's biped value reused for the cart-table"}
   critic_hidden: {value: 200, source: "assumption: Table 1's biped value reused for the cart-table"}
   actor_warmup: {value: 3000, source: "assumption: critic-only learning steps before the actor follows grad_a Q; without them the actor saturates the force on an untrained critic and stays there (measured; the paper notes DDPG falls into local minima, Section 4.1)"}
   learn_start: {value: 500, source: "assumption: learn once 500 transitions are stored (a few episodes) rather than the lineage's full buffer, to fit the run budget"}
-  noise_sigma: {value: 0.5, source: "assumption: Gaussian behaviour noise of a quarter of the force range"}
+  noise_sigma: {value: 0.3, source: "assumption: Gaussian behaviour noise of 15 N (0.3 of the bound), decayed per learning step"}
   noise_decay: {value: 0.9995, source: "assumption: likely code lineage decays sigma by x0.9995 per learning step (research notes, Section 2)"}
   reward_scale: {value: 1.0, source: "assumption: Eq. (23) rewards are already in (0, 1]"}
   obs_scale: {value: [1.0, 20.0, 5.0, 10.0, 5.0], source: "assumption: per-input scale so that a stabilising linear feedback (a discrete LQR on the linearised model, ~15, 4.6, 12, 3.4 force-units per rad, rad/s, m, m/s) has O(1) weights in scaled units"}

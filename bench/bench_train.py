@@ -1,0 +1,162 @@
+"""Training throughput of every algorithm, over the wire and in-process, and MPC planning cost.
+
+    python -m bench.bench_train [--steps 3000] [--engine reference] [--algos ddpg,mbmpc]
+
+1. Env steps/s of training (acting + stepping + learning, the loop of client.train) on the
+   cart-table, task 2, for each algorithm: over ZeroMQ to an embedded sim server, beside the same
+   agent on the in-process env of `reproduction.inprocess` (no ZeroMQ; column skipped with a note
+   if that module is missing). Each measurement first runs untimed warm-up steps so that learning
+   is in its steady state (replay buffer past `learn_start`, the critic warm-up over, the MPC's
+   random episodes done), then times `--steps` steps. Target: DDPG >= 500 steps/s over the wire.
+2. MPC planning: one `plan()` call (N x H rollout of the learned model, reward, argmax: one
+   Session.run) against a bare chain of the same matrix products (same shapes, same session
+   settings, also one Session.run). Target: plan <= 1.3x the bare chain. Measured for the
+   biped's Table 1 sizes (200 x 20, 800/400) and the cart-table file's sizes.
+All TF sessions single-threaded (DRL_TF_THREADS, default 1).
+"""
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+
+ALGOS = ("pg", "ac_mc", "ac_td", "ppo", "ddpg", "mbmpc")
+DDPG_TARGET, MPC_TARGET = 500.0, 1.3
+
+
+def _agent(algo: str, env, seed: int = 0, **overrides):
+    from client.algorithms import make_agent
+    from client.hparams import load
+    hp = dict(load("cart_table", algo).params, **overrides)
+    return make_agent(algo, env.observation_space.shape[0], env.action_space.shape[0],
+                      env.action_space.low, env.action_space.high, hp, seed)
+
+
+def _run_steps(env, agent, steps: int, seed: int) -> int:
+    obs, _ = env.reset(seed=seed)
+    n = 0
+    while n < steps:
+        a = agent.act(obs)
+        nxt, r, term, trunc, _ = env.step(a)
+        agent.observe(obs, a, r, nxt, term, trunc)
+        obs, n = nxt, n + 1
+        if term or trunc:
+            agent.end_episode()
+            seed += 1
+            obs, _ = env.reset(seed=seed)
+    return n
+
+
+def train_steps_per_s(algo: str, env, steps: int) -> float:
+    """Steps/s of training after an untimed warm-up into the steady state."""
+    warm = {"ddpg": 700, "mbmpc": 800}.get(algo, 1200)
+    overrides = {"actor_warmup": 0} if algo == "ddpg" else {}   # time the full update
+    if algo == "mbmpc":
+        overrides = {"random_episodes": 2}
+        steps = max(200, steps // 10)                            # planning-bound: fewer steps
+    agent = _agent(algo, env, **overrides)
+    _run_steps(env, agent, warm, seed=1000)
+    t0 = time.perf_counter()
+    n = _run_steps(env, agent, steps, seed=2000)
+    rate = n / (time.perf_counter() - t0)
+    agent.close()
+    return rate
+
+
+def mpc_plan_vs_matmuls(hp_over: dict, repeats: int = 20) -> tuple[float, float]:
+    """(seconds per plan(), seconds per bare matmul chain of the same shapes)."""
+    from client.algorithms.common import make_session, tf, tf1
+    from client.algorithms.mbmpc import MBMPC
+    from client.hparams import load
+    base = load("cart_table", "mbmpc").params
+    hp = dict(base, **hp_over)
+    od, ad = 5, 1
+    agent = MBMPC(od, ad, [-50.0], [50.0], hp, seed=0)
+    obs = np.array([1.0, 0.01, 0.0, 0.0, 0.0], np.float32)
+    agent.plan(obs)
+    t0 = time.perf_counter()
+    for _ in range(repeats):
+        agent.plan(obs)
+    t_plan = (time.perf_counter() - t0) / repeats
+    agent.close()
+
+    n, h, sizes = hp["n_candidates"], hp["horizon"], [od + ad] + list(hp["hidden"]) + [od]
+    g = tf.Graph()
+    with g.as_default():
+        rng = np.random.default_rng(0)
+        ws = [tf.constant(rng.normal(0, 0.01, (i, o)).astype(np.float32))
+              for i, o in zip(sizes[:-1], sizes[1:])]
+        a_ph = tf1.placeholder(tf.float32, [n, h, ad])
+        s = tf.zeros([n, od])
+        for t in range(h):                      # the same products, nothing else
+            x = tf.concat([s, a_ph[:, t]], 1)
+            for w in ws:
+                x = tf.matmul(x, w)
+            s = s + x
+        out = tf.reduce_sum(s)
+    sess = make_session(g)
+    cand = rng.uniform(-1, 1, (n, h, ad)).astype(np.float32)
+    sess.run(out, {a_ph: cand})
+    t0 = time.perf_counter()
+    for _ in range(repeats):
+        sess.run(out, {a_ph: cand})
+    t_mm = (time.perf_counter() - t0) / repeats
+    sess.close()
+    return t_plan, t_mm
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(prog="bench_train", description=__doc__.split("\n\n")[0])
+    p.add_argument("--steps", type=int, default=3000, help="timed steps per algorithm")
+    p.add_argument("--engine", default="reference", choices=("reference", "pybullet"))
+    p.add_argument("--algos", default=",".join(ALGOS))
+    args = p.parse_args(argv)
+    algos = [a for a in args.algos.split(",") if a]
+
+    from client.envs.cart_table import CartTableEnv
+    from client.server_process import SimServerProcess
+    try:
+        from reproduction.inprocess import make_inprocess_cart_table_env
+    except ImportError as e:
+        make_inprocess_cart_table_env, note = None, f"in-process env unavailable ({e})"
+    else:
+        note = ""
+
+    print(f"\n== bench_train: training steps/s on cart-table task 2, engine {args.engine}, "
+          f"{args.steps} timed steps (mbmpc {max(200, args.steps // 10)}) ==")
+    print(f"{'algorithm':<10}{'wire':>10}{'in-process':>12}{'wire/inproc':>13}")
+    results = {}
+    with SimServerProcess(scene="cart_table", engine=args.engine, dt=0.01) as srv:
+        wire_env = CartTableEnv(task=2, address=srv.address, max_episode_steps=300)
+        local_env = make_inprocess_cart_table_env(2, engine=args.engine, max_episode_steps=300) \
+            if make_inprocess_cart_table_env else None
+        for algo in algos:
+            wire = train_steps_per_s(algo, wire_env, args.steps)
+            local = train_steps_per_s(algo, local_env, args.steps) if local_env else float("nan")
+            results[algo] = (wire, local)
+            ratio = wire / local if local_env else float("nan")
+            print(f"{algo:<10}{wire:>10.0f}{local:>12.0f}{ratio:>13.2f}", flush=True)
+        wire_env.close()
+        if local_env:
+            local_env.close()
+    if note:
+        print(f"note: {note}")
+    if "ddpg" in results:
+        ok = results["ddpg"][0] >= DDPG_TARGET
+        print(f"DDPG over the wire: {results['ddpg'][0]:.0f} steps/s (target >= {DDPG_TARGET:.0f}): "
+              f"{'OK' if ok else 'BELOW TARGET'}")
+
+    print("\n== MPC planning: one plan() vs the bare chain of its matrix products (1 thread) ==")
+    for label, over in [("biped Table 1 (200 x 20, 800/400)",
+                         {"n_candidates": 200, "horizon": 20, "hidden": [800, 400]}),
+                        ("cart-table file", {})]:
+        t_plan, t_mm = mpc_plan_vs_matmuls(over)
+        r = t_plan / t_mm
+        print(f"{label:<36} plan {t_plan * 1e3:7.2f} ms  matmuls {t_mm * 1e3:7.2f} ms  "
+              f"ratio {r:5.2f} (target <= {MPC_TARGET}): {'OK' if r <= MPC_TARGET else 'ABOVE TARGET'}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
