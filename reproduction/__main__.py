@@ -85,6 +85,9 @@ def main(argv: list[str] | None = None) -> int:
               + (f" (missing: {', '.join(s.name for s in gone)})" if gone else ""),
               "episodes × max steps per run: " + ", ".join(
                   sorted({f"{s.algo} {s.episodes}×{s.max_steps}" for s in specs}))]
+    if args.scale == "paper":
+        header += [f"{s.algo} on {s.task}: {runs.scale_sources(s.task, s.algo)}"
+                   for s in specs if s.seed == specs[0].seed and s.task == specs[0].task]
     if args.scale == "smoke":
         header.append("**SCALE=smoke**: runs this short only exercise the pipeline; the verdicts "
                       "below follow the rules but say nothing about the paper. Use SCALE=paper.")

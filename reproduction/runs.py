@@ -87,6 +87,15 @@ def paper_scale(task: str, algo: str, hyperparams: Path = HYPERPARAMS) -> tuple[
         raise ValueError(f"{path}: needs run.episodes.value and run.max_episode_steps.value") from exc
 
 
+def scale_sources(task: str, algo: str, hyperparams: Path = HYPERPARAMS) -> str:
+    """Why a run has the episodes and length it has, as the hyperparameter file says."""
+    family = "biped" if task == "biped" else "cart_table"
+    path = Path(hyperparams) / family / f"{algo}.yaml"
+    run = ((yaml.safe_load(path.read_text()) or {}).get("run") or {}) if path.exists() else {}
+    return "; ".join(f"{key} {run[key].get('value')}: {run[key].get('source', 'no source')}"
+                     for key in ("episodes", "max_episode_steps") if isinstance(run.get(key), dict))
+
+
 def param_values(task: str, algo: str, hyperparams: Path | None = None) -> dict | None:
     """The agent's hyperparameter values as the file says now, or None without a file."""
     family = "biped" if task == "biped" else "cart_table"
