@@ -16,8 +16,8 @@ import pytest
 from scipy.linalg import expm
 
 from client.controllers import CartTableLQR, linearized_model
-from sim_server.engines.pybullet_base import PybulletEngine
 from sim_server.engines.base import JOINT_PRISMATIC, JOINT_REVOLUTE, OBJECT_JOINT, OBJECT_SHAPE, EngineError
+from sim_server.engines.pybullet_base import PybulletEngine
 from sim_server.engines.registry import create_engine
 from sim_server.scenes.cart_table_params import CartTableParams
 from sim_server.scenes.cart_table_pybullet import PybulletCartTable
