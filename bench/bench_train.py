@@ -64,22 +64,27 @@ def train_steps_per_s(algo: str, env, steps: int) -> float:
     return rate
 
 
-def mpc_plan_vs_matmuls(hp_over: dict, repeats: int = 20) -> tuple[float, float]:
-    """(seconds per plan(), seconds per bare matmul chain of the same shapes)."""
+def _best_of(fn, repeats: int, blocks: int = 5) -> float:
+    """Seconds per call: the best of `blocks` blocks of `repeats` calls (robust to a shared CPU)."""
+    best = float("inf")
+    for _ in range(blocks):
+        t0 = time.perf_counter()
+        for _ in range(repeats):
+            fn()
+        best = min(best, (time.perf_counter() - t0) / repeats)
+    return best
+
+
+def mpc_plan_vs_matmuls(hp_over: dict, repeats: int = 10, blocks: int = 7) -> tuple[float, float]:
+    """(seconds per plan(), seconds per bare matmul chain of the same shapes), measured in
+    alternating blocks (best block of each) so that a shared CPU slows both alike."""
     from client.algorithms.common import make_session, tf, tf1
     from client.algorithms.mbmpc import MBMPC
     from client.hparams import load
-    base = load("cart_table", "mbmpc").params
-    hp = dict(base, **hp_over)
+    hp = dict(load("cart_table", "mbmpc").params, **hp_over)
     od, ad = 5, 1
     agent = MBMPC(od, ad, [-50.0], [50.0], hp, seed=0)
     obs = np.array([1.0, 0.01, 0.0, 0.0, 0.0], np.float32)
-    agent.plan(obs)
-    t0 = time.perf_counter()
-    for _ in range(repeats):
-        agent.plan(obs)
-    t_plan = (time.perf_counter() - t0) / repeats
-    agent.close()
 
     n, h, sizes = hp["n_candidates"], hp["horizon"], [od + ad] + list(hp["hidden"]) + [od]
     g = tf.Graph()
@@ -97,11 +102,13 @@ def mpc_plan_vs_matmuls(hp_over: dict, repeats: int = 20) -> tuple[float, float]
         out = tf.reduce_sum(s)
     sess = make_session(g)
     cand = rng.uniform(-1, 1, (n, h, ad)).astype(np.float32)
-    sess.run(out, {a_ph: cand})
-    t0 = time.perf_counter()
-    for _ in range(repeats):
-        sess.run(out, {a_ph: cand})
-    t_mm = (time.perf_counter() - t0) / repeats
+    plan, bare = (lambda: agent.plan(obs)), (lambda: sess.run(out, {a_ph: cand}))
+    plan(), bare()
+    t_plan = t_mm = float("inf")
+    for _ in range(blocks):
+        t_plan = min(t_plan, _best_of(plan, repeats, 1))
+        t_mm = min(t_mm, _best_of(bare, repeats, 1))
+    agent.close()
     sess.close()
     return t_plan, t_mm
 

@@ -189,3 +189,29 @@ def test_save_restore_round_trip(tmp_path):
         np.testing.assert_array_equal(x, y)
     assert a.sigma == b.sigma
     a.close(), b.close()
+
+
+def test_folded_planning_graph_equals_step_by_step_model():
+    """The plan graph (normalisations folded into the weights, rewards at the end) predicts the
+    same returns as stepping the training graph's model one step at a time."""
+    ag = _mbmpc(obs_dim=5, act_dim=1, hidden=[16, 8], n_candidates=7, horizon=5,
+                reward="cart_table", theta_limit_deg=15.0)
+    rng = np.random.default_rng(2)
+    st = ag.state_dict()
+    for k in ("s_mean", "a_mean", "d_mean"):
+        st["tf"][f"norm/{k}:0"] = rng.normal(0, 0.1, st["tf"][f"norm/{k}:0"].shape).astype(np.float32)
+    for k in ("s_std", "a_std", "d_std"):
+        st["tf"][f"norm/{k}:0"] = rng.uniform(0.5, 2, st["tf"][f"norm/{k}:0"].shape).astype(np.float32) * 0.05
+    ag.load_state_dict(st)
+    s0 = np.array([1.0, 0.05, 0.1, 0.0, 0.0], np.float32)
+    cand = rng.uniform(-1, 1, (7, 5, 1)).astype(np.float32)
+    _, returns = ag.plan_candidates(s0, cand)
+    s = np.repeat(s0[None], 7, 0)
+    expected, alive = np.zeros(7), np.ones(7)
+    for t in range(5):
+        s = ag.sess.run(ag.next_state, {ag.s_ph: s, ag.a_ph: cand[:, t]})
+        th = np.arctan2(s[:, 1], s[:, 0])
+        alive = alive * (np.abs(th) <= np.deg2rad(15.0))
+        expected += alive / (th ** 2 + 1.0)
+    np.testing.assert_allclose(returns, expected, rtol=1e-4, atol=1e-5)
+    ag.close()

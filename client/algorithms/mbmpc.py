@@ -72,25 +72,47 @@ class MBMPC(TFAgent):
         self.s2_ph = tf1.placeholder(tf.float32, [None, od], "s2")
         with tf1.variable_scope("model", reuse=tf1.AUTO_REUSE):
             pred = model(self.s_ph, self.a_ph)
+            self.next_state = self.s_ph + pred * st["d_std"] + st["d_mean"]    # one model step
             target = ((self.s2_ph - self.s_ph) - st["d_mean"]) / st["d_std"]
             self.loss = tf.reduce_mean(0.5 * tf.reduce_sum(tf.square(target - pred), 1))   # Eq. (22)
             self.train_op = tf1.train.AdamOptimizer(hp["lr"]).minimize(self.loss)
 
-            # planning: N candidates x H steps, unrolled, one run
+            # planning: N candidates x H steps, unrolled, one run. The same model with the
+            # normalisations folded into the first and last layers (computed once per run), the
+            # action term of the first layer for all H steps in one product, and the rewards of
+            # all steps at once at the end: per step only the state's products remain.
             n, h = hp["n_candidates"], hp["horizon"]
             self.s0_ph = tf1.placeholder(tf.float32, [od], "s0")
             self.cand_ph = tf1.placeholder(tf.float32, [n, h, ad], "candidates")
-            reward_fn = TASK_REWARDS[hp["reward"]]
-            limit = np.deg2rad(hp.get("theta_limit_deg", 15.0))
-            s = tf.tile(self.s0_ph[None], [n, 1])
-            ret, alive = tf.zeros([n]), tf.ones([n])
-            for t in range(h):
-                s = s + model(s, self.cand_ph[:, t]) * st["d_std"] + st["d_mean"]
-                r, ok = reward_fn(s, limit, hp.get("zmp_scale", 1.0))
-                alive = alive * ok
-                ret = ret + alive * r
-            self.returns = ret
-            self.best_action = self.cand_ph[tf.argmax(ret, output_type=tf.int32), 0]
+        with tf1.variable_scope("model/dynamics", reuse=True):
+            layers = [(tf1.get_variable(f"l{i}/w"), tf1.get_variable(f"l{i}/b"))
+                      for i in range(len(hidden))]
+            w_out, b_out = tf1.get_variable("out/w"), tf1.get_variable("out/b")
+        w0, b0 = layers[0]
+        w0s = w0[:od] / st["s_std"][:, None]                     # x_norm W0 = s W0s + a W0a + c
+        w0a = w0[od:] / st["a_std"][:, None]
+        c0 = b0 - tf.linalg.matvec(tf.transpose(w0s), st["s_mean"]) \
+            - tf.linalg.matvec(tf.transpose(w0a), st["a_mean"])
+        act_term = tf.reshape(tf.matmul(tf.reshape(self.cand_ph, [n * h, ad]), w0a),
+                              [n, h, -1]) + c0                    # [N, H, hidden0]
+        w_last = w_out * st["d_std"]                              # delta = f_norm d_std + d_mean
+        b_last = b_out * st["d_std"] + st["d_mean"]
+        activation = {"relu": tf.nn.relu, "tanh": tf.tanh}[act_fn]
+        s = tf.tile(self.s0_ph[None], [n, 1])
+        states = []
+        act_terms = tf.unstack(act_term, axis=1)                  # H slices in one op
+        for t in range(h):
+            x = activation(tf.matmul(s, w0s) + act_terms[t])
+            for w, b in layers[1:]:     # MatMul+BiasAdd+ReLU: one fused kernel after grappler
+                x = activation(tf.nn.bias_add(tf.matmul(x, w), b))
+            s = s + tf.nn.bias_add(tf.matmul(x, w_last), b_last)
+            states.append(s)
+        traj = tf.reshape(tf.stack(states, 0), [h * n, od])     # all predicted states
+        reward_fn = TASK_REWARDS[hp["reward"]]
+        r, ok = reward_fn(traj, np.deg2rad(hp.get("theta_limit_deg", 15.0)), hp.get("zmp_scale", 1.0))
+        alive = tf.math.cumprod(tf.reshape(ok, [h, n]), axis=0)  # 0 from the first |theta| > limit on
+        self.returns = tf.reduce_sum(alive * tf.reshape(r, [h, n]), axis=0)
+        self.best_action = self.cand_ph[tf.argmax(self.returns, output_type=tf.int32), 0]
 
     def _after_init(self) -> None:
         if not hasattr(self, "data"):

@@ -78,9 +78,13 @@ class PPO(TFAgent):
             adv = (adv - adv.mean()) / (adv.std() + 1e-8)
         feed = {self.obs_ph: obs, self.act_ph: act, self.adv_ph: adv, self.ret_ph: q_hat,
                 self.logp_old_ph: logp_old}
-        for _ in range(self.hp["actor_iters"]):
+        # actor and critic steps touch disjoint variables (A is fed): run them side by side
+        both = min(self.hp["actor_iters"], self.hp["critic_iters"])
+        for _ in range(both):
+            self.sess.run([self.actor_train, self.critic_train], feed)
+        for _ in range(self.hp["actor_iters"] - both):
             self.sess.run(self.actor_train, feed)
-        for _ in range(self.hp["critic_iters"]):
+        for _ in range(self.hp["critic_iters"] - both):
             self.sess.run(self.critic_train, feed)
         b.clear()
         self._refresh_policy()

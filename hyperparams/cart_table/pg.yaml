@@ -8,7 +8,7 @@ params:
   lr: {value: 5.0e-3, source: "assumption: CS294-112 homework default learning rate"}
   gamma: {value: 0.99, source: "assumption: Section 3.2 says R(s_k) is the cumulative discounted reward; 0.99 spans ~1 s, the time scale of a fall"}
   batch_steps: {value: 1000, source: "assumption: CS294-112 batch of ~1000 steps per update (N trajectories x T steps, Section 3.2)"}
-  init_log_std: {value: -2.0, source: "assumption: sigma = 0.14 of the 50 N bound (7 N): the balancing forces are small (an LQR needs <= 13 N from 1 deg); sigma = 0.6 (30 N) white noise alone topples the table in ~40 steps (measured)"}
+  init_log_std: {value: -0.5, source: "assumption: initial sigma = 0.6 of the bound; the log-std is learned and shrinks; starting smaller (-2.0, -2.5) left PG at or below zero force on 2 of 3 seeds (measured)"}
   obs_scale: {value: [1.0, 20.0, 5.0, 10.0, 5.0], source: "assumption: per-input scale so that a stabilising linear feedback (a discrete LQR on the linearised model, ~15, 4.6, 12, 3.4 force-units per rad, rad/s, m, m/s) has O(1) weights in scaled units"}
 run:
   episodes: {value: 100, source: "assumption: placeholder, set from measured steps/s (see below)"}

@@ -13,7 +13,7 @@ params:
   actor_iters: {value: 10, source: "assumption: likely code lineage A_UPDATE_STEPS = 10"}
   critic_iters: {value: 10, source: "assumption: likely code lineage C_UPDATE_STEPS = 10"}
   normalize_adv: {value: false, source: "assumption: likely code lineage uses the raw advantage"}
-  init_log_std: {value: -2.0, source: "assumption: sigma = 0.14 of the 50 N bound (7 N): the balancing forces are small (an LQR needs <= 13 N from 1 deg); sigma = 0.6 (30 N) white noise alone topples the table in ~40 steps (measured)"}
+  init_log_std: {value: -0.5, source: "assumption: initial sigma = 0.6 of the bound; the log-std is learned and shrinks; starting smaller (-2.0, -2.5) left PG at or below zero force on 2 of 3 seeds (measured)"}
   obs_scale: {value: [1.0, 20.0, 5.0, 10.0, 5.0], source: "assumption: per-input scale so that a stabilising linear feedback (a discrete LQR on the linearised model, ~15, 4.6, 12, 3.4 force-units per rad, rad/s, m, m/s) has O(1) weights in scaled units"}
 run:
   episodes: {value: 100, source: "assumption: placeholder, set from measured steps/s (see below)"}
