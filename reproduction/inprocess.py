@@ -33,6 +33,8 @@ class LocalRemote:
                 else:
                     for _ in range(max(1, ret.passes)):
                         sim.run_pass()
+                        if ret.until is not None and ret.until():
+                            break
             ret = list(ret.after()) if ret.after is not None else []
         return None if not ret else ret[0] if len(ret) == 1 else tuple(ret)
 

@@ -54,6 +54,7 @@ class WaitForPasses:
     passes: int = 1
     until_time: float | None = None
     after: Callable[[], list] | None = None
+    until: Callable[[], bool] | None = None  # stop early once true after a pass
 
 
 # --- argument checking --------------------------------------------------------------------
@@ -390,7 +391,8 @@ class SimApi:
         except TypeError as exc:
             raise ApiError(f"{name}: {exc}") from None
         if fn.advances:
-            return WaitForPasses(passes=1, after=fn.after)
+            passes = ret if isinstance(ret, int) and not isinstance(ret, bool) and fn.until else 1
+            return WaitForPasses(passes=max(1, passes), after=fn.after, until=fn.until)
         return list(ret) if ret is not None else []
 
     def f_getScriptFunctions(self, client: ClientState, args: list) -> list:

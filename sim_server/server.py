@@ -139,7 +139,7 @@ class SimServer:
             if w.until_time is not None:
                 done = self.sim.t >= w.until_time - 1e-9 * max(1.0, abs(w.until_time))
             else:
-                done = self.sim.pass_count >= h.target_pass
+                done = self.sim.pass_count >= h.target_pass or (w.until is not None and w.until())
             if done:
                 self._finish(h)
             elif h.client.stepping_level > 0:

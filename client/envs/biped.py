@@ -175,11 +175,9 @@ class BipedEnv(gym.Env):
         # Support polygon centre: midpoint of the sensors (above the soles' centres), before the hit.
         self._centre = (0.5 * (raw["pL"][0] + raw["pR"][0]), 0.5 * (raw["pL"][1] + raw["pR"][1]))
         self._zmp = (0.0, 0.0)
-        waited = 1
         max_wait = int(round(self.hit_timeout_s / self.dt))
-        while not raw["hit"] and waited < max_wait:
-            raw = self._call("envStep@Robot", 0.0)
-            waited += 1
+        if not raw["hit"] and max_wait > 1:  # the rest of the wait, server-side, one round trip
+            raw = self._call("stepUntilHit@Robot", max_wait - 1)
         obs, info = self._observe(raw)
         hit_time = sim.getFloatSignal("ballHitTime") if raw["hit"] else None
         hit_speed = sim.getFloatSignal("ballHitSpeed") if raw["hit"] else None

@@ -44,11 +44,15 @@ class ScriptFunction:
     With ``advances=True`` the call only prepares a pass (e.g. applies an action); the server then
     runs one simulation pass under exactly the rules of ``sim.step`` (stepping barrier included)
     and replies with ``after()``'s value list. That makes "act, step, observe" one round trip.
+    With ``until`` as well, the server keeps running passes until ``until()`` is true after a
+    pass, at most the number of passes that ``call`` returned (an int; 1 if it returned
+    anything else): "step until the ball hits" in one round trip.
     """
 
     call: Callable[..., list]
     advances: bool = False
     after: Callable[[], list] | None = None
+    until: Callable[[], bool] | None = None
 
 
 class SignalStore:

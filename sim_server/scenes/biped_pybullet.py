@@ -325,4 +325,10 @@ class PybulletBiped(PybulletEngine):
             "getCenterOfMass@Robot": ScriptFunction(call=lambda *a: [self.center_of_mass()]),
             "envStep@Robot": ScriptFunction(call=self._env_step, advances=True,
                                             after=lambda: [self.observation()]),
+            # Waist held as commanded, passes run until the ball hits (at most max_passes):
+            # the wait before an episode in one round trip instead of ~70.
+            "stepUntilHit@Robot": ScriptFunction(
+                call=lambda max_passes=300: int(max_passes), advances=True,
+                until=lambda: bool(self.signals.int32.get("ballHit")),
+                after=lambda: [self.observation()]),
         }
