@@ -49,7 +49,10 @@ def _band(ax, t: pd.DataFrame, col: str, color: str, label: str) -> None:
 
 def _reference(ax, ref: dict | None, task: str, color: str, label: str | None) -> None:
     if ref and task in ref:
-        ax.axhline(ref[task], color=color, ls="--", lw=1.2, label=label)
+        # Task 2's dashes fill task 1's gaps: the two LQR scores are often nearly equal and
+        # one line would otherwise hide the other.
+        offset = 4 if task == "cart-table-2" else 0
+        ax.axhline(ref[task], color=color, ls=(offset, (4, 4)), lw=1.2, label=label)
 
 
 def _save(fig, table: pd.DataFrame, out_dir: Path, name: str) -> Path:
