@@ -100,6 +100,7 @@ def test_ddpg_update_moves_targets_by_tau():
     for _ in range(8):
         o = rng.normal(size=5).astype(np.float32)
         ag.observe(o, ag.act(o), 1.0, o * 0.9, False, False)                 # 8th triggers 1 update
+    ag.end_episode()                                                         # join the update
     after = ag.sess.run(ag.src_vars + ag.targ_vars)
     for i in range(n):                       # theta' = (1 - tau) theta'_old + tau theta_new
         np.testing.assert_allclose(after[n + i], 0.99 * before[n + i] + 0.01 * after[i],
@@ -185,6 +186,7 @@ def test_save_restore_round_trip(tmp_path):
         np.testing.assert_array_equal(xa, xb)
         a.observe(o, xa, 1.0, o, False, False)
         b.observe(o, xb, 1.0, o, False, False)
+    a.end_episode(), b.end_episode()
     for x, y in zip(a.sess.run(a._vars), b.sess.run(b._vars)):
         np.testing.assert_array_equal(x, y)
     assert a.sigma == b.sigma

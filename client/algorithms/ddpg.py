@@ -12,8 +12,16 @@ Learning starts once the buffer holds `learn_start` transitions; then one update
 critic's grad_a Q saturates the force within ~100 steps on the cart-table and never recovers):
 critic step, actor step and soft replacement in ONE Session.run, which also returns the new
 actor weights for numpy acting.
+
+`overlap_update` (throughput, over the wire): the update for step t runs in a worker thread
+while the server simulates step t+1 (Session.run and the ZeroMQ wait both release the GIL), so a
+step costs max(update, round trip) instead of their sum. The actor acting at step t+1 is then
+the one from update t-1 (one update staler); the minibatch is drawn in the caller's thread and
+the update is always joined before the next one, so runs stay exactly reproducible.
 """
 from __future__ import annotations
+
+from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 
@@ -74,6 +82,9 @@ class DDPG(TFAgent):
         self.hard_copy = tf.group(*soft_update_ops(self.targ_vars, self.src_vars, 1.0))
 
     def _after_init(self) -> None:
+        self._pending = None
+        if not hasattr(self, "_pool"):
+            self._pool = ThreadPoolExecutor(max_workers=1) if self.hp.get("overlap_update") else None
         if not hasattr(self, "buf"):                      # fresh agent (not a restore)
             self.sess.run(self.hard_copy)                 # targets start equal to the nets
             self.buf = ReplayBuffer(self.obs_dim, self.act_dim, self.hp["buffer_size"])
@@ -96,14 +107,43 @@ class DDPG(TFAgent):
             self.update()
 
     def update(self) -> None:
+        self._join()
         s, a, r, s2, term = self.buf.sample(self.rng, self.hp["batch_size"])
         feed = {self.s: s, self.a: a, self.r: r, self.s2: s2, self.term: term}
-        if self.learn_steps < self.hp["actor_warmup"]:
-            self.sess.run(self.critic_only, feed)
-        else:
-            self.actor_params = self.sess.run(self.new_actor, feed)
+        fetch = self.critic_only if self.learn_steps < self.hp["actor_warmup"] else self.new_actor
         self.sigma *= self.hp["noise_decay"]
         self.learn_steps += 1
+        if self._pool is None:
+            self._apply(self.sess.run(fetch, feed))
+        else:
+            self._pending = self._pool.submit(self.sess.run, fetch, feed)
+
+    def _apply(self, result) -> None:
+        if isinstance(result, list):                    # new actor weights (not critic-only)
+            self.actor_params = result
+
+    def _join(self) -> None:
+        if self._pending is not None:
+            self._apply(self._pending.result())
+            self._pending = None
+
+    def end_episode(self) -> None:
+        self._join()
+
+    def state_dict(self) -> dict:
+        self._join()
+        return super().state_dict()
+
+    def load_state_dict(self, state: dict) -> None:
+        if getattr(self, "_pending", None) is not None:
+            self._join()
+        super().load_state_dict(state)
+
+    def close(self) -> None:
+        self._join()
+        if self._pool is not None:
+            self._pool.shutdown()
+        super().close()
 
     # ------------------------------------------------------------------ save / restore
     def _extra_state(self) -> dict:
