@@ -31,7 +31,7 @@ MAX_STEPS = 300
 LAST = 10
 MARGIN = 15.0
 # episodes per algorithm within the test budget (task 2, 300-step cap, fixed seed)
-BUDGET = {"pg": 150, "ac_mc": 150, "ac_td": 120, "ppo": 150, "ddpg": 60, "mbmpc": 20}
+BUDGET = {"pg": 150, "ac_mc": 150, "ac_td": 100, "ppo": 100, "ddpg": 60, "mbmpc": 20}
 SEED = 1
 
 

@@ -19,5 +19,5 @@ params:
   overlap_update: {value: true, source: "assumption: throughput only: the update of step t runs while the server simulates step t+1, so the acting actor is one update staler (see ddpg.py)"}
   obs_scale: {value: [1.0, 20.0, 5.0, 10.0, 5.0], source: "assumption: per-input scale so that a stabilising linear feedback (a discrete LQR on the linearised model, ~15, 4.6, 12, 3.4 force-units per rad, rad/s, m, m/s) has O(1) weights in scaled units"}
 run:
-  episodes: {value: 100, source: "assumption: placeholder, set from measured steps/s (see below)"}
+  episodes: {value: 100, source: "assumption: the common x-axis of Figs. 9-10 for the per-step/short-batch learners; measured ~560 training steps/s over the wire (bench_train, loaded 2-core machine) gives <= 30,000 steps (100 x 300) in <= 90 s per run, so 36 runs on 2 cores fit 30 min"}
   max_episode_steps: {value: 300, source: "assumption: 3 s at 0.01 s per step, as the biped episodes of Section 4.2; the paper gives no cart-table episode length"}

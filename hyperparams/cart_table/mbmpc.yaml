@@ -15,5 +15,5 @@ params:
   random_episodes: {value: 3, source: "assumption: a short random-rollout phase before MPC (Nagabandi et al. 2018)"}
   train_steps: {value: 300, source: "assumption: minibatch steps of Eq. (22) per aggregation iteration (one episode)"}
 run:
-  episodes: {value: 100, source: "assumption: placeholder, set from measured steps/s (see below)"}
+  episodes: {value: 100, source: "assumption: the common x-axis of Figs. 9-10 for the per-step/short-batch learners; measured ~500 (plus ~0.2 s of model training per episode) training steps/s over the wire (bench_train, loaded 2-core machine) gives <= 30,000 steps (100 x 300) in <= 90 s per run, so 36 runs on 2 cores fit 30 min"}
   max_episode_steps: {value: 300, source: "assumption: 3 s at 0.01 s per step, as the biped episodes of Section 4.2; the paper gives no cart-table episode length"}
