@@ -159,6 +159,22 @@ def run_all(root: Path, run_specs: list[RunSpec], jobs: int | None = None,
         return _run_locked(root, run_specs, jobs, sims, engine, train_module, progress)
 
 
+def _launch(root: Path, spec: RunSpec, resume: bool, sim: str | None, engine: str | None,
+            train_module: str) -> _Job:
+    """Start one trainer in its own process group, its output appended to logs/<run>.log."""
+    out = run_dir(root, spec.task, spec.algo, spec.seed)
+    out.mkdir(parents=True, exist_ok=True)
+    log = root / "logs" / f"{spec.task}-{spec.algo}-seed{spec.seed}.log"
+    log.parent.mkdir(parents=True, exist_ok=True)
+    with open(log, "a") as fh:
+        fh.write(f"\n=== {time.strftime('%F %T')} {'resume' if resume else 'start'}\n")
+        fh.flush()
+        proc = subprocess.Popen(train_command(spec, out, sim, resume, engine, train_module),
+                                stdout=fh, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
+                                cwd=REPO, env=_child_env(), start_new_session=True)
+    return _Job(spec, resume, sim, proc, log)
+
+
 def _run_locked(root: Path, run_specs: list[RunSpec], jobs: int | None, sims: list[str] | None,
                 engine: str | None, train_module: str, progress: bool) -> dict[str, list[str]]:
     reuse, resume, fresh, stale = plan(root, run_specs)
@@ -176,15 +192,14 @@ def _run_locked(root: Path, run_specs: list[RunSpec], jobs: int | None, sims: li
     running: list[_Job] = []
     retries: dict[str, int] = {}
     report = {"reused": [s.name for s in reuse], "resumed": [], "ran": []}
-    logs = root / "logs"
-    logs.mkdir(parents=True, exist_ok=True)
     bar = tqdm(total=len(run_specs), initial=len(reuse), unit="run", desc="runs",
                disable=not progress, dynamic_ncols=True)
     say = bar.write if progress else (lambda m: print(m, flush=True))
     if reuse:
         say(f"reusing {len(reuse)} finished run(s) under {root / 'runs'}")
     if stale:
-        say(f"rerunning {len(stale)} run(s) made at another scale (old ones kept as *.stale-*): "
+        say(f"rerunning {len(stale)} run(s) made with other episodes, episode length or "
+            f"hyperparameters (old ones kept as *.stale-*): "
             + ", ".join(s.name for s in stale))
 
     def sigterm(_signo, _frame):  # make `kill` of the pipeline stop its children too
@@ -195,17 +210,7 @@ def _run_locked(root: Path, run_specs: list[RunSpec], jobs: int | None, sims: li
             while todo and free:
                 spec, res = todo.pop(0)
                 sim = free.pop(0)
-                out = run_dir(root, spec.task, spec.algo, spec.seed)
-                out.mkdir(parents=True, exist_ok=True)
-                log = logs / f"{spec.task}-{spec.algo}-seed{spec.seed}.log"
-                with open(log, "a") as fh:
-                    fh.write(f"\n=== {time.strftime('%F %T')} {'resume' if res else 'start'}\n")
-                    fh.flush()
-                    proc = subprocess.Popen(
-                        train_command(spec, out, sim, res, engine, train_module),
-                        stdout=fh, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
-                        cwd=REPO, env=_child_env(), start_new_session=True)
-                running.append(_Job(spec, res, sim, proc, log))
+                running.append(_launch(root, spec, res, sim, engine, train_module))
                 say(f"{'resume' if res else 'start '} {spec.name}" + (f" on {sim}" if sim else ""))
             time.sleep(0.1)
             for job in [j for j in running if j.proc.poll() is not None]:
