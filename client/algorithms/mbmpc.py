@@ -78,9 +78,9 @@ class MBMPC(TFAgent):
             self.train_op = tf1.train.AdamOptimizer(hp["lr"]).minimize(self.loss)
 
             # planning: N candidates x H steps, unrolled, one run. The same model with the
-            # normalisations folded into the first and last layers (computed once per run), the
-            # action term of the first layer for all H steps in one product, and the rewards of
-            # all steps at once at the end: per step only the state's products remain.
+            # normalisations folded into the first and last layers (computed once per run), each
+            # layer a MatMul+BiasAdd(+ReLU) that grappler fuses into one kernel, and the rewards
+            # of all steps at once at the end: per step only the products remain.
             n, h = hp["n_candidates"], hp["horizon"]
             self.s0_ph = tf1.placeholder(tf.float32, [od], "s0")
             self.cand_ph = tf1.placeholder(tf.float32, [n, h, ad], "candidates")
@@ -89,21 +89,20 @@ class MBMPC(TFAgent):
                       for i in range(len(hidden))]
             w_out, b_out = tf1.get_variable("out/w"), tf1.get_variable("out/b")
         w0, b0 = layers[0]
-        w0s = w0[:od] / st["s_std"][:, None]                     # x_norm W0 = s W0s + a W0a + c
-        w0a = w0[od:] / st["a_std"][:, None]
-        c0 = b0 - tf.linalg.matvec(tf.transpose(w0s), st["s_mean"]) \
-            - tf.linalg.matvec(tf.transpose(w0a), st["a_mean"])
-        act_term = tf.reshape(tf.matmul(tf.reshape(self.cand_ph, [n * h, ad]), w0a),
-                              [n, h, -1]) + c0                    # [N, H, hidden0]
+        in_mean = tf.concat([st["s_mean"], st["a_mean"]], 0)
+        in_std = tf.concat([st["s_std"], st["a_std"]], 0)
+        w_first = w0 / in_std[:, None]                            # norm(x) W0 + b0 = x W' + b'
+        b_first = b0 - tf.linalg.matvec(tf.transpose(w_first), in_mean)
         w_last = w_out * st["d_std"]                              # delta = f_norm d_std + d_mean
         b_last = b_out * st["d_std"] + st["d_mean"]
         activation = {"relu": tf.nn.relu, "tanh": tf.tanh}[act_fn]
+        weights = [(w_first, b_first)] + layers[1:]
         s = tf.tile(self.s0_ph[None], [n, 1])
         states = []
-        act_terms = tf.unstack(act_term, axis=1)                  # H slices in one op
+        actions = tf.unstack(self.cand_ph, axis=1)                # H slices in one op
         for t in range(h):
-            x = activation(tf.matmul(s, w0s) + act_terms[t])
-            for w, b in layers[1:]:     # MatMul+BiasAdd+ReLU: one fused kernel after grappler
+            x = tf.concat([s, actions[t]], 1)
+            for w, b in weights:        # MatMul+BiasAdd+ReLU: one fused kernel after grappler
                 x = activation(tf.nn.bias_add(tf.matmul(x, w), b))
             s = s + tf.nn.bias_add(tf.matmul(x, w_last), b_last)
             states.append(s)
