@@ -6,7 +6,7 @@ current dataset D (refit before every training phase). Loss, Eq. (22):
     eps(theta) = 1/|D| sum_{(s_t, a_t, s_t+1) in D} 1/2 || norm(s_{t+1} - s_t) - f_theta(s_t, a_t) ||²
 (the paper prints the norm unsquared; Nagabandi et al. and every implementation square it.)
 
-Controller: at every step, sample N candidate sequences of H actions uniformly in the action box,
+Controller: at every step, sample N candidate sequences of H actions uniformly in the action box
 (`candidate_scale` = 1 is the whole box, as in Nagabandi et al.; smaller samples a centred
 sub-box), roll all of them through the model from the current state (ALL N x H predictions in ONE
 Session.run: the H steps are unrolled in the graph), score each with the task's reward computed
