@@ -55,7 +55,8 @@ class ACMC(TFAgent):
         return self._to_env(a)
 
     # ------------------------------------------------------------------ observe / update
-    def observe(self, obs, act, reward, next_obs, terminated, truncated) -> None:
+    def observe(self, obs: np.ndarray, act: np.ndarray, reward: float, next_obs: np.ndarray,
+                terminated: bool, truncated: bool) -> None:
         end = bool(terminated or truncated)
         self.buf.add(self._norm_obs(obs), self._last_unit, reward, self._norm_obs(next_obs),
                      terminated, end)

@@ -61,7 +61,8 @@ class ACTD(TFAgent):
         return self._to_env(a)
 
     # ------------------------------------------------------------------ observe / update
-    def observe(self, obs, act, reward, next_obs, terminated, truncated) -> None:
+    def observe(self, obs: np.ndarray, act: np.ndarray, reward: float, next_obs: np.ndarray,
+                terminated: bool, truncated: bool) -> None:
         out = self.sess.run(self.new_pi, {
             self.obs_ph: self._norm_obs(obs)[None], self.next_obs_ph: self._norm_obs(next_obs)[None],
             self.act_ph: self._last_unit[None], self.rew_ph: [reward],

@@ -176,7 +176,7 @@ class ReplayBuffer:
         self.ptr = 0
         self.count = 0
 
-    def add(self, o, a, r, o2, term) -> None:
+    def add(self, o: np.ndarray, a: np.ndarray, r: float, o2: np.ndarray, term: float) -> None:
         i = self.ptr
         self.obs[i], self.act[i], self.rew[i], self.next_obs[i], self.term[i] = o, a, r, o2, term
         self.ptr = (i + 1) % self.size
@@ -200,7 +200,7 @@ class Trajectories:
     def clear(self) -> None:
         self.obs, self.act, self.rew, self.next_obs, self.term, self.end = [], [], [], [], [], []
 
-    def add(self, o, a, r, o2, term, end) -> None:
+    def add(self, o: np.ndarray, a: np.ndarray, r: float, o2: np.ndarray, term: bool, end: bool) -> None:
         self.obs.append(np.asarray(o, np.float32)); self.act.append(np.asarray(a, np.float32))
         self.rew.append(float(r)); self.next_obs.append(np.asarray(o2, np.float32))
         self.term.append(bool(term)); self.end.append(bool(end))
@@ -260,7 +260,8 @@ class TFAgent:
     def act(self, obs: np.ndarray, explore: bool = True) -> np.ndarray:
         raise NotImplementedError
 
-    def observe(self, obs, act, reward, next_obs, terminated, truncated) -> None:
+    def observe(self, obs: np.ndarray, act: np.ndarray, reward: float, next_obs: np.ndarray,
+                terminated: bool, truncated: bool) -> None:
         raise NotImplementedError
 
     def end_episode(self) -> None:

@@ -100,7 +100,8 @@ class DDPG(TFAgent):
         return self._to_env(a)
 
     # ------------------------------------------------------------------ observe / update
-    def observe(self, obs, act, reward, next_obs, terminated, truncated) -> None:
+    def observe(self, obs: np.ndarray, act: np.ndarray, reward: float, next_obs: np.ndarray,
+                terminated: bool, truncated: bool) -> None:
         self.buf.add(self._norm_obs(obs), self._to_unit(act), reward * self.hp["reward_scale"],
                      self._norm_obs(next_obs), float(terminated))
         if self.buf.count >= self.hp["learn_start"]:

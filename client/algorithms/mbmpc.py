@@ -139,7 +139,8 @@ class MBMPC(TFAgent):
         return self.plan(obs)
 
     # ------------------------------------------------------------------ observe / update
-    def observe(self, obs, act, reward, next_obs, terminated, truncated) -> None:
+    def observe(self, obs: np.ndarray, act: np.ndarray, reward: float, next_obs: np.ndarray,
+                terminated: bool, truncated: bool) -> None:
         self.data.add(obs, act, reward, next_obs, float(terminated))     # aggregated dataset D
 
     def end_episode(self) -> None:
