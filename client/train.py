@@ -161,7 +161,11 @@ def read_checkpoint(out: Path) -> dict | None:
 # ----------------------------------------------------------------------------- CLI
 
 def parse_args(argv: list[str] | None) -> argparse.Namespace:
-    p = argparse.ArgumentParser(prog="drl-train", description=__doc__.split("\n\n")[0])
+    p = argparse.ArgumentParser(
+        prog="drl-train", description=__doc__.split("\n\n")[0],
+        epilog="exit codes: 0 complete, 2 usage, 3 the sim server died (resumable), 130 interrupted "
+               "by SIGINT/SIGTERM (resumable). Environment: DRL_TF_THREADS=N TensorFlow threads per "
+               "session (default 1); DRL_HYPERPARAMS_DIR another hyperparams/ directory.")
     p.add_argument("--algo", required=True, choices=ALGOS)
     p.add_argument("--task", required=True, choices=sorted(TASKS))
     p.add_argument("--seed", type=int, default=0)
