@@ -166,11 +166,11 @@ def test_env_reset_after_hit_and_reproducible(env):
     assert info["hit"] == 1 and info["impact_momentum"] > 0
     obs2, _ = env.reset(seed=3, options={"ball_mass": 3.0})
     np.testing.assert_array_equal(obs, obs2)
-    # Eq. (24) in cm (the env's default) of the ZMP the observation reports in metres.
-    assert env.zmp_unit == "cm"
+    # Eq. (24) in metres (the env's default) of the ZMP the observation reports in metres.
+    assert env.zmp_unit == "m"
     obs, r, *_ = env.step([0.0])
     px, py = float(obs[0]), float(obs[1])
-    assert r == pytest.approx(10.0 - (100.0 * px) ** 2 - (100.0 * py) ** 2, abs=1e-3)  # obs is float32
+    assert r == pytest.approx(10.0 - px ** 2 - py ** 2, abs=1e-6)  # obs is float32
     # Metres: just after a hit from behind the ZMP lies ahead of the centre, within the soles up
     # to the estimate's 1 cm impact tolerance (module doc; the heel lifts).
     half_l, half_w = env.params["foot_length"] / 2, env.params["foot_width"] / 2

@@ -19,7 +19,7 @@ steps at the end of every episode from the last random one on.
 Task rewards in-graph (`reward` hyperparameter):
     cart_table: theta = atan2(sin, cos); r = 1/(theta² + 1) (Eq. 23), 0 once |theta| > limit (15°)
     biped:      r = -p_x² - p_y² + 10 (Eq. 24), p = `zmp_scale` x the observed ZMP (the env
-                observes metres and rewards centimetres: zmp_scale = 100)
+                observes metres; zmp_scale converts to the env's reward unit, 1 for metres)
 """
 from __future__ import annotations
 
@@ -34,7 +34,7 @@ def _reward_cart_table(s: tf.Tensor, theta_limit: float, zmp_scale: float = 1.0)
 
 
 def _reward_biped(s: tf.Tensor, theta_limit: float, zmp_scale: float = 1.0) -> tuple[tf.Tensor, tf.Tensor]:
-    px, py = zmp_scale * s[:, 0], zmp_scale * s[:, 1]       # observation in m, reward unit (cm)
+    px, py = zmp_scale * s[:, 0], zmp_scale * s[:, 1]       # observation in m, times the reward unit's scale
     r = -tf.square(px) - tf.square(py) + 10.0                                    # Eq. (24)
     return r, tf.ones_like(r)
 

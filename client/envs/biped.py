@@ -10,12 +10,14 @@ Sections 3.1 and 4.2, Fig. 3) as a Gymnasium environment over the ZeroMQ remote 
   (the scene's ``waist_max_velocity``, 3 rad/s by default), held for one 10 ms step. Velocity,
   not angle: a velocity command moves the upper body smoothly, stepping a stiff angle target every
   10 ms jerks it and slips the feet (research notes, Section 4).
-- Reward, Eq. (24): ``r = −p_x² − p_y² + 10`` with p in ``zmp_unit``, **centimetres** by default.
-  The paper does not say; centimetres is the only unit consistent with its numbers: in metres the
-  ZMP term is at most ~0.015 (toe edge 0.11 m ahead), so r > 0 always and the "about −2000"
-  first-episode MPC scores of Section 4.2 are impossible; in millimetres one step at the toe
-  already costs −12,000. In cm, a ZMP held at the toe (11 cm) costs −111 per step, so −2000 is a
-  few tens of such steps. ``zmp_unit='m'`` or ``'mm'`` is there for comparison.
+- Reward, Eq. (24): ``r = −p_x² − p_y² + 10`` with p in ``zmp_unit``, **metres** by default.
+  The paper does not say. In metres the ZMP term is small (≤ 0.015 while the ZMP is on the soles)
+  and r ≈ +10 per step: the reward is mostly "stay up", which is what the agent should learn.
+  Centimetres would match the scale of the paper's "about −2000" first-episode MPC scores, but
+  then a ZMP held at the toe (11 cm, where the hit puts it) costs −111 per step, every step
+  standing is worse than falling, and we measured DDPG learning exactly that: to fall within
+  0.6 s (five runs, 80 episodes, scores ≈ −10,000). So metres it is, and the "−2000" claim is
+  reported as not comparable. ``zmp_unit='cm'`` or ``'mm'`` is there for that comparison.
 - Terminated: a **fall**, the pelvis (the rigid legs) tilted more than 15° from vertical. The
   locked robot tips about its toes, and its CoM (0.72 m high) passes over the toe edge (0.11 m
   ahead) at ≈ 8.6°: beyond it gravity only adds to the fall, and no impact we saw ever came back
@@ -80,7 +82,7 @@ class BipedEnv(gym.Env):
                  ball_mass: float | None = None, release_angle_deg: float | None = None,
                  ball_mass_range: tuple[float, float] | None = None,
                  release_angle_range: tuple[float, float] | None = None,
-                 zmp_unit: str = "cm", hit_timeout_s: float = 2.0, timeout_s: float = 5.0,
+                 zmp_unit: str = "m", hit_timeout_s: float = 2.0, timeout_s: float = 5.0,
                  remote: Any | None = None) -> None:
         """``address``: a running server (``tcp://host:port``); None starts one with ``engine``.
         ``ball_mass`` / ``release_angle_deg``: None keeps the scene's (5 kg, 30°).

@@ -11,7 +11,7 @@ params:
   hidden: {value: [800, 400], source: "Table 1 (neurons on input layer 800, on hidden layer 400)"}
   activation: {value: relu, source: "assumption: Nagabandi et al. 2018 (the paper's [25]) use ReLU"}
   reward: {value: biped, source: "Eq. (24): r = -p_x^2 - p_y^2 + 10, computed in-graph on predicted states"}
-  zmp_scale: {value: 100.0, source: "assumption: BipedEnv observes the ZMP in m and computes Eq. (24) in cm (its default zmp_unit, the only unit consistent with the paper's -2000 scores); the in-graph reward must match the env's"}
+  zmp_scale: {value: 1.0, source: "assumption: BipedEnv observes the ZMP in m and computes Eq. (24) in m (its default zmp_unit: in cm, falling scores better than standing; see client/envs/biped.py); the in-graph reward must match the env's"}
   random_episodes: {value: 5, source: "assumption: a short random-rollout phase before MPC (Nagabandi et al. 2018); with 300-step episodes 5 episodes give 1500 transitions"}
   train_steps: {value: 500, source: "assumption: minibatch steps of Eq. (22) per aggregation iteration (one episode); ~0.8 of an epoch over a 10000-transition dataset at batch 16"}
 run:
