@@ -13,11 +13,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from .common import TFAgent, gaussian_entropy, gaussian_log_prob, gaussian_policy, mlp, \
-    mlp_numpy, scope_vars, tf, tf1
+from .common import GaussianPolicyAgent, gaussian_entropy, gaussian_log_prob, gaussian_policy, mlp, \
+    scope_vars, tf, tf1
 
 
-class ACTD(TFAgent):
+class ACTD(GaussianPolicyAgent):
     name = "ac_td"
 
     # ------------------------------------------------------------------ networks
@@ -50,15 +50,7 @@ class ACTD(TFAgent):
             self.new_pi = [tf.identity(w.read_value()) for w in self.pi_vars + [self.log_std]]
 
     def _after_init(self) -> None:
-        self.pi_params, log_std = self.sess.run([self.pi_vars, self.log_std])
-        self.std = np.exp(log_std)
-
-    # ------------------------------------------------------------------ act
-    def act(self, obs: np.ndarray, explore: bool = True) -> np.ndarray:
-        mu = mlp_numpy(self.pi_params, self._norm_obs(obs)[None], self.hp["activation"], "tanh")[0]
-        a = mu + self.std * self.rng.standard_normal(self.act_dim) if explore else mu
-        self._last_unit = a.astype(np.float32)
-        return self._to_env(a)
+        self._refresh_policy()
 
     # ------------------------------------------------------------------ observe / update
     def observe(self, obs: np.ndarray, act: np.ndarray, reward: float, next_obs: np.ndarray,

@@ -314,3 +314,22 @@ class TFAgent:
 
     def close(self) -> None:
         self.sess.close()
+
+
+class GaussianPolicyAgent(TFAgent):
+    """Acting shared by the stochastic-policy methods (pg, ac_mc, ac_td, ppo): a ~ N(mu(s), std²).
+
+    The mean network runs in numpy from weights fetched after each update (``pi_params``), so
+    acting costs no Session.run; subclasses set ``self.pi_vars`` and ``self.log_std`` in
+    ``_build`` and refresh the weights after they train.
+    """
+
+    def _refresh_policy(self) -> None:
+        self.pi_params, log_std = self.sess.run([self.pi_vars, self.log_std])
+        self.std = np.exp(log_std)
+
+    def act(self, obs: np.ndarray, explore: bool = True) -> np.ndarray:
+        mu = mlp_numpy(self.pi_params, self._norm_obs(obs)[None], self.hp["activation"], "tanh")[0]
+        a = mu + self.std * self.rng.standard_normal(self.act_dim) if explore else mu
+        self._last_unit = a.astype(np.float32)          # the sample itself (log-prob is of this)
+        return self._to_env(a)

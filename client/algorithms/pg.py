@@ -10,11 +10,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from .common import TFAgent, Trajectories, gaussian_log_prob, gaussian_policy, mlp_numpy, \
+from .common import GaussianPolicyAgent, Trajectories, gaussian_log_prob, gaussian_policy, \
     reward_to_go, scope_vars, tf, tf1
 
 
-class PG(TFAgent):
+class PG(GaussianPolicyAgent):
     name = "pg"
 
     # ------------------------------------------------------------------ networks
@@ -34,16 +34,6 @@ class PG(TFAgent):
         self.buf = getattr(self, "buf", Trajectories())
         self._refresh_policy()
 
-    def _refresh_policy(self) -> None:
-        self.pi_params, log_std = self.sess.run([self.pi_vars, self.log_std])
-        self.std = np.exp(log_std)
-
-    # ------------------------------------------------------------------ act
-    def act(self, obs: np.ndarray, explore: bool = True) -> np.ndarray:
-        mu = mlp_numpy(self.pi_params, self._norm_obs(obs)[None], self.hp["activation"], "tanh")[0]
-        a = mu + self.std * self.rng.standard_normal(self.act_dim) if explore else mu
-        self._last_unit = a.astype(np.float32)          # the sample itself (log-prob is of this)
-        return self._to_env(a)
 
     # ------------------------------------------------------------------ observe / update
     def observe(self, obs: np.ndarray, act: np.ndarray, reward: float, next_obs: np.ndarray,

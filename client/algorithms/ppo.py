@@ -11,11 +11,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from .common import TFAgent, Trajectories, gaussian_log_prob, gaussian_policy, mc_targets, \
-    mlp, mlp_numpy, ppo_clip_objective, scope_vars, tf, tf1
+from .common import GaussianPolicyAgent, Trajectories, gaussian_log_prob, gaussian_policy, mc_targets, \
+    mlp, ppo_clip_objective, scope_vars, tf, tf1
 
 
-class PPO(TFAgent):
+class PPO(GaussianPolicyAgent):
     name = "ppo"
 
     # ------------------------------------------------------------------ networks
@@ -43,16 +43,6 @@ class PPO(TFAgent):
         self.buf = getattr(self, "buf", Trajectories())
         self._refresh_policy()
 
-    def _refresh_policy(self) -> None:
-        self.pi_params, log_std = self.sess.run([self.pi_vars, self.log_std])
-        self.std = np.exp(log_std)
-
-    # ------------------------------------------------------------------ act
-    def act(self, obs: np.ndarray, explore: bool = True) -> np.ndarray:
-        mu = mlp_numpy(self.pi_params, self._norm_obs(obs)[None], self.hp["activation"], "tanh")[0]
-        a = mu + self.std * self.rng.standard_normal(self.act_dim) if explore else mu
-        self._last_unit = a.astype(np.float32)
-        return self._to_env(a)
 
     # ------------------------------------------------------------------ observe / update
     def observe(self, obs: np.ndarray, act: np.ndarray, reward: float, next_obs: np.ndarray,
