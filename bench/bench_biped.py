@@ -36,9 +36,9 @@ TARGET_SPEEDUP = 20.0
 
 def _server_cpu_s(env) -> float:
     """CPU seconds used so far by the env's embedded server process (0 in-process)."""
-    if env._server is None:
+    if env._connection.server is None:
         return 0.0
-    with open(f"/proc/{env._server.pid}/stat") as f:
+    with open(f"/proc/{env._connection.server.pid}/stat") as f:
         fields = f.read().rsplit(")", 1)[1].split()
     return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")  # utime + stime
 

@@ -46,9 +46,8 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from ..remote_api import RemoteApiClient
-from ..server_process import SimServerProcess
 from ..zmp import zmp_from_observation
+from .connection import SceneConnection
 
 FALL_TILT_RAD = math.radians(15.0)
 DEFAULT_MAX_EPISODE_STEPS = 300  # 3 s at 10 ms (Section 4.2)
@@ -95,19 +94,10 @@ class BipedEnv(gym.Env):
         self.hit_timeout_s = float(hit_timeout_s)
         self.ball_mass_range = ball_mass_range
         self.release_angle_range = release_angle_range
-        self._server: SimServerProcess | None = None
-        if remote is None:
-            if address is None:
-                self._server = SimServerProcess(scene="biped", engine=engine)
-                address = self._server.address
-            remote = RemoteApiClient(address, timeout_s=timeout_s)
-        self.address = address or "in-process"
+        self._connection = SceneConnection("biped", address, engine, timeout_s, remote)
+        self.address = self._connection.address
         self.engine = engine
-        self._remote = remote
-        self.sim = remote.require("sim")
-        if self.sim.getStringParam(self.sim.stringparam_scene_name) != "biped":
-            self.sim.stopSimulation()
-            self.sim.loadScene("biped")
+        self.sim = self._connection.sim
         self._script = self.sim.scripttype_childscript
         self.params: dict = self._call("getParameters@Robot")
         self.d = float(self.params["sensor_height"])
@@ -203,15 +193,4 @@ class BipedEnv(gym.Env):
         return obs, reward, terminated, truncated, info
 
     def close(self) -> None:
-        try:
-            if self._remote is not None:
-                try:
-                    self.sim.stopSimulation()
-                except Exception:
-                    pass  # the server may be gone already; closing must not fail
-                self._remote.close()
-        finally:
-            self._remote = None
-            if self._server is not None:
-                self._server.close()
-                self._server = None
+        self._connection.close()

@@ -25,8 +25,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from ..remote_api import RemoteApiClient
-from ..server_process import SimServerProcess
+from .connection import SceneConnection
 
 THETA_LIMIT_RAD = math.radians(15.0)  # Section 4.1
 TASK_INITIAL_ANGLE = {1: "fixed 1°", 2: "uniform in [-0.5°, 0.5°]"}
@@ -56,19 +55,10 @@ class CartTableEnv(gym.Env):
             raise ValueError(f"task must be 1 (θ0 = 1°) or 2 (θ0 ~ U(-0.5°, 0.5°)), got {task!r}")
         self.task = task
         self.max_episode_steps = int(max_episode_steps or DEFAULT_MAX_EPISODE_STEPS)
-        self._server: SimServerProcess | None = None
-        if remote is None:
-            if address is None:
-                self._server = SimServerProcess(scene="cart_table", engine=engine)
-                address = self._server.address
-            remote = RemoteApiClient(address, timeout_s=timeout_s)
-        self.address = address or "in-process"
+        self._connection = SceneConnection("cart_table", address, engine, timeout_s, remote)
+        self.address = self._connection.address
         self.engine = engine
-        self._remote = remote
-        self.sim = remote.require("sim")
-        if self.sim.getStringParam(self.sim.stringparam_scene_name) != "cart_table":
-            self.sim.stopSimulation()
-            self.sim.loadScene("cart_table")
+        self.sim = self._connection.sim
         self.pivot = self.sim.getObject("/pivot")
         self.slider = self.sim.getObject("/slider")
         self.params: dict = self.sim.callScriptFunction("getParameters@Table", self.sim.scripttype_childscript)
@@ -121,15 +111,4 @@ class CartTableEnv(gym.Env):
         return observation_from_state(self._state), reward, terminated, truncated, info
 
     def close(self) -> None:
-        try:
-            if self._remote is not None:
-                try:
-                    self.sim.stopSimulation()
-                except Exception:
-                    pass  # the server may be gone already; closing must not fail
-                self._remote.close()
-        finally:
-            self._remote = None
-            if self._server is not None:
-                self._server.close()
-                self._server = None
+        self._connection.close()
