@@ -6,20 +6,33 @@ Sweep (the same impacts for every strategy, so the comparison is paired): ball m
 release heights L(1 + sin α) = 1.00–1.50 m above the strike point with the 1 m rod) = 105
 impacts, impact momentum m·v ≈ 13–43 N·s (v measured by the scene just before contact).
 Why this range: with the waist locked the robot stands up to ≈ 17 N·s, so it falls in most of
-the sweep; the classical model-ZMP controller saves it up to ≈ 30 N·s; above ≈ 35 N·s nothing we
+the sweep; the classical model-ZMP controller keeps it from falling up to ≈ 30 N·s (but only by sliding
+its feet: see "Saved" below); above ≈ 35 N·s nothing we
 tried saves it. ``--smoke``: 4 impacts (3 and 8 kg at 0° and 30°), for CI.
 
 Each impact is one ``BipedEnv`` episode over the real server: the ball strikes, the strategy acts
 for 3 s (300 steps); a fall is the env's termination (pelvis lean beyond 15°).
+
+Saved = no fall within the 3 s AND the feet stayed planted: the largest foot slide of the
+episode (``BipedEnv``'s ``info["foot_slide"]``: horizontal displacement of either foot sensor
+since the hit) below ``SLIDE_THRESHOLD_M`` = 2 cm. The paper's feet "did not leave the ground"
+(Section 4.2); a controller that keeps the pelvis upright by vibrating the robot across the floor
+(the model-ZMP controller bang-bangs the waist ±3 rad/s every few steps) does not recover
+balance. Why 2 cm (measured over the full sweep): the locked robot, which cannot slide its feet
+on purpose, stays below it — 0.2–0.7 cm when it stands, ≤ 1.5 cm when it falls (the sensor, 4 cm
+above the sole, swings forward as the foot tips over its toe) — while every no-fall impact of the
+model-ZMP controller moves the feet 17–79 cm (and 9 cm with no ball at all). The threshold lies
+far from both populations: any value between 1 and 16 cm gives the same verdicts in this sweep.
 
 Strategies: ``locked`` (waist held still), ``model_zmp`` (``client.biped_controller``), and the
 trained DDPG / model-based MPC agents when checkpoint directories are given (``--ddpg DIR``,
 ``--mbmpc DIR``; a run directory of ``client.train``, its ``checkpoint`` or the ``agent``
 directory inside it). A strategy whose checkpoint is missing is skipped with a message.
 
-Output: ``<out>/fall-probability.md`` (falls / impacts with 95 % Wilson intervals, overall and per
-momentum band), ``<out>/fall-probability.csv`` (every impact), ``<out>/fall-probability.png``
-(fall probability against impact momentum).
+Output: ``<out>/fall-probability.md`` (fall probability and "not saved" probability — fall OR
+foot slide ≥ 2 cm — with 95 % Wilson intervals, overall and per momentum band),
+``<out>/fall-probability.csv`` (every impact, with its largest foot slide),
+``<out>/fall-probability.png`` (both probabilities against impact momentum).
 """
 from __future__ import annotations
 
@@ -39,6 +52,7 @@ from client.envs.biped import BipedEnv
 MASSES_KG = tuple(3.0 + 0.25 * i for i in range(21))
 ANGLES_DEG = (0.0, 7.5, 15.0, 22.5, 30.0)
 SMOKE_IMPACTS = ((3.0, 0.0), (3.0, 30.0), (8.0, 0.0), (8.0, 30.0))
+SLIDE_THRESHOLD_M = 0.02  # feet "planted": largest foot slide below 2 cm (module doc)
 MOMENTUM_BANDS = (10.0, 15.0, 20.0, 25.0, 30.0, 35.0, 40.0, 50.0)  # N·s
 Policy = Callable[[np.ndarray, dict], np.ndarray]
 
@@ -90,17 +104,20 @@ def load_agent_policy(algo: str, directory: str, env: BipedEnv) -> Policy | None
 def run_impact(env: BipedEnv, policy: Policy, mass: float, angle: float) -> dict:
     obs, info = env.reset(options={"ball_mass": mass, "release_angle_deg": angle})
     hit_info = dict(info)
-    fallen, steps, max_tilt = False, 0, info["tilt"]
+    fallen, steps, max_tilt, max_slide = False, 0, info["tilt"], info["foot_slide"]
     while True:
         obs, _, terminated, truncated, info = env.step(policy(obs, info))
         steps += 1
         max_tilt = max(max_tilt, info["tilt"])
+        max_slide = max(max_slide, info["foot_slide"])
         if terminated or truncated:
             fallen = bool(terminated)
             break
     return {"ball_mass": mass, "release_angle_deg": angle,
             "hit_speed": hit_info["hit_speed"], "impact_momentum": hit_info["impact_momentum"],
-            "fallen": int(fallen), "steps": steps, "max_tilt_deg": math.degrees(max_tilt)}
+            "fallen": int(fallen), "steps": steps, "max_tilt_deg": math.degrees(max_tilt),
+            "max_foot_slide_m": max_slide,
+            "not_saved": int(fallen or max_slide >= SLIDE_THRESHOLD_M)}
 
 
 def evaluate(policies: dict[str, Policy], impacts: list[tuple[float, float]], env: BipedEnv,
@@ -112,13 +129,54 @@ def evaluate(policies: dict[str, Policy], impacts: list[tuple[float, float]], en
             rows.append({"strategy": name, **run_impact(env, policy, mass, angle)})
         if progress:
             falls = sum(r["fallen"] for r in rows if r["strategy"] == name)
-            print(f"fall-probability: {name}: {falls}/{len(impacts)} falls "
-                  f"({time.perf_counter() - t0:.1f} s)", file=sys.stderr)
+            lost = sum(r["not_saved"] for r in rows if r["strategy"] == name)
+            print(f"fall-probability: {name}: {falls}/{len(impacts)} falls, {lost}/{len(impacts)} "
+                  f"not saved ({time.perf_counter() - t0:.1f} s)", file=sys.stderr)
     return rows
 
 
 def _band_label(lo: float, hi: float) -> str:
     return f"{lo:g}–{hi:g}"
+
+
+def _bands(rows: list[dict], name: str):
+    """(lo, hi, rows of ``name`` with lo ≤ momentum < hi) of every momentum band."""
+    for lo_b, hi_b in zip(MOMENTUM_BANDS[:-1], MOMENTUM_BANDS[1:]):
+        yield lo_b, hi_b, [r for r in rows if r["strategy"] == name
+                           and lo_b <= r["impact_momentum"] < hi_b]
+
+
+def _cell(rs: list[dict], key: str) -> str:
+    k = sum(r[key] for r in rs)
+    a, b = wilson_interval(k, len(rs))
+    return f"{k}/{len(rs)}, {k / len(rs):.2f} [{a:.2f}, {b:.2f}]"
+
+
+def _cm(x: float) -> str:
+    return f"{100 * x:.1f}"
+
+
+def slide_summary(rows: list[dict], name: str) -> str:
+    """One plain sentence: how many of ``name``'s no-fall impacts slid the feet, and how far."""
+    standing = [r for r in rows if r["strategy"] == name and not r["fallen"]]
+    fell = [r for r in rows if r["strategy"] == name and r["fallen"]]
+    if not standing:
+        return f"**{name}**: no impact without a fall."
+    slid = [r for r in standing if r["max_foot_slide_m"] >= SLIDE_THRESHOLD_M]
+    sl = sorted(r["max_foot_slide_m"] for r in standing)
+    text = (f"**{name}**: {len(standing)} impacts without a fall; in {len(slid)} of them the feet "
+            f"slid ≥ {_cm(SLIDE_THRESHOLD_M)} cm (largest foot slide per impact, no-fall impacts: "
+            f"median {_cm(float(np.median(sl)))} cm, range {_cm(sl[0])}–{_cm(sl[-1])} cm")
+    if fell:
+        text += f"; in its falls up to {_cm(max(r['max_foot_slide_m'] for r in fell))} cm"
+    text += ")."
+    if len(slid) > len(standing) / 2:
+        most = "All" if len(slid) == len(standing) else "Most"
+        text += (f" {most} of {name}'s \"saves\" slide the feet across the floor: they are not "
+                 "balance recoveries with the feet planted, and count as not saved.")
+    elif not slid:
+        text += " Its feet stay planted."
+    return text
 
 
 def write_report(rows: list[dict], out: Path, smoke: bool, skipped: list[str]) -> Path:
@@ -128,39 +186,50 @@ def write_report(rows: list[dict], out: Path, smoke: bool, skipped: list[str]) -
         w.writeheader()
         w.writerows(rows)
     names = list(dict.fromkeys(r["strategy"] for r in rows))
+    thr = _cm(SLIDE_THRESHOLD_M)
     lines = ["# Fall probability of the struck biped", "",
              "Generated by `python -m reproduction.fall_probability`" + (" --smoke" if smoke else "")
-             + " (see its docstring for the sweep and the fall criterion: pelvis lean > 15° "
-             "within 3 s of the hit).", "",
+             + " (see its docstring for the sweep and the criteria).", "",
+             "- **Fall**: pelvis lean > 15° within 3 s of the hit.",
+             f"- **Not saved**: a fall, OR the feet slid: the largest horizontal displacement of "
+             f"either foot sensor since the hit reached {thr} cm. The paper's feet stay on the "
+             "ground (Section 4.2); keeping the pelvis upright by vibrating the robot across the "
+             f"floor is not a balance recovery. Why {thr} cm: the locked robot, which has no way to "
+             "slide its feet on purpose, stays below it (full sweep: 0.2–0.7 cm standing, ≤ 1.5 cm "
+             "while it tips over its toes), while the model-ZMP controller's no-fall impacts move "
+             "the feet 17–79 cm: the threshold lies far from both (any value between 1 and 16 cm "
+             "gives the same verdicts).", "",
              ("Sweep: smoke, 3 and 8 kg at 0° and 30° release." if smoke else
               f"Sweep: ball mass {MASSES_KG[0]:g}–{MASSES_KG[-1]:g} kg in 0.25 kg steps × release "
               "angle " + ", ".join(f"{a:g}°" for a in ANGLES_DEG) + " above horizontal (1 m rod: "
               "release 1.00–1.50 m above the strike point); impact momentum = mass × ball speed "
               "measured just before contact."), "",
-             "| strategy | impacts | falls | fall probability | 95 % Wilson interval |",
-             "|---|---|---|---|---|"]
+             "Foot slide, measured in this run:", ""]
+    lines += [f"- {slide_summary(rows, n)}" for n in names]
+    lines += ["", "| strategy | impacts | falls | fall probability [95 % Wilson] | "
+              f"stood but slid ≥ {thr} cm | not saved | not-saved probability [95 % Wilson] |",
+              "|---|---|---|---|---|---|---|"]
     for n in names:
         rs = [r for r in rows if r["strategy"] == n]
         k = sum(r["fallen"] for r in rs)
+        u = sum(r["not_saved"] for r in rs)
         lo, hi = wilson_interval(k, len(rs))
-        lines.append(f"| {n} | {len(rs)} | {k} | {k / len(rs):.2f} | [{lo:.2f}, {hi:.2f}] |")
-    lines += ["", "Per impact momentum band (N·s): falls / impacts, fall probability [95 % Wilson].", "",
-              "| momentum (N·s) | " + " | ".join(names) + " |", "|---|" + "---|" * len(names)]
-    for lo_b, hi_b in zip(MOMENTUM_BANDS[:-1], MOMENTUM_BANDS[1:]):
-        cells = []
-        for n in names:
-            rs = [r for r in rows if r["strategy"] == n and lo_b <= r["impact_momentum"] < hi_b]
-            if not rs:
-                cells.append("–")
-                continue
-            k = sum(r["fallen"] for r in rs)
-            a, b = wilson_interval(k, len(rs))
-            cells.append(f"{k}/{len(rs)}, {k / len(rs):.2f} [{a:.2f}, {b:.2f}]")
-        if any(c != "–" for c in cells):
-            lines.append(f"| {_band_label(lo_b, hi_b)} | " + " | ".join(cells) + " |")
+        ulo, uhi = wilson_interval(u, len(rs))
+        lines.append(f"| {n} | {len(rs)} | {k} | {k / len(rs):.2f} [{lo:.2f}, {hi:.2f}] | {u - k} "
+                     f"| {u} | {u / len(rs):.2f} [{ulo:.2f}, {uhi:.2f}] |")
+    for key, title in (("fallen", "Falls"), ("not_saved", f"Not saved (fall or foot slide ≥ {thr} cm)")):
+        lines += ["", f"{title} per impact momentum band (N·s): count / impacts, probability "
+                  "[95 % Wilson].", "",
+                  "| momentum (N·s) | " + " | ".join(names) + " |", "|---|" + "---|" * len(names)]
+        for i, (lo_b, hi_b, _) in enumerate(_bands(rows, names[0])):
+            cells = [_cell(rs, key) if rs else "–" for rs in
+                     (list(_bands(rows, n))[i][2] for n in names)]
+            if any(c != "–" for c in cells):
+                lines.append(f"| {_band_label(lo_b, hi_b)} | " + " | ".join(cells) + " |")
     if skipped:
         lines += ["", "Skipped (no usable checkpoint): " + ", ".join(skipped) + "."]
-    lines += ["", "Plot: `fall-probability.png`; every impact: `fall-probability.csv`.", ""]
+    lines += ["", "Plot: `fall-probability.png` (solid: fall, dashed: not saved); every impact, with "
+              "its largest foot slide (`max_foot_slide_m`): `fall-probability.csv`.", ""]
     report = out / "fall-probability.md"
     report.write_text("\n".join(lines))
     _plot(rows, names, out / "fall-probability.png")
@@ -175,24 +244,27 @@ def _plot(rows: list[dict], names: list[str], path: Path) -> None:
 
     fig, ax = plt.subplots(figsize=(6.4, 4.0))
     for i, n in enumerate(names):
-        xs, ps, los, his = [], [], [], []
-        for lo_b, hi_b in zip(MOMENTUM_BANDS[:-1], MOMENTUM_BANDS[1:]):
-            rs = [r for r in rows if r["strategy"] == n and lo_b <= r["impact_momentum"] < hi_b]
-            if rs:
-                k = sum(r["fallen"] for r in rs)
-                a, b = wilson_interval(k, len(rs))
-                # At the band's mean momentum, strategies nudged apart so the bars do not overlap.
-                mean = sum(r["impact_momentum"] for r in rs) / len(rs)
-                xs.append(mean + 0.4 * (i - (len(names) - 1) / 2))
-                ps.append(k / len(rs))
-                los.append(max(0.0, k / len(rs) - a))  # rounding can make these -1e-17
-                his.append(max(0.0, b - k / len(rs)))
-        ax.errorbar(xs, ps, yerr=[los, his], marker="o", capsize=3, label=n)
+        colour = f"C{i}"
+        for key, style, label in (("fallen", "-", f"{n}: fall"), ("not_saved", "--", f"{n}: not saved")):
+            xs, ps, los, his = [], [], [], []
+            for _, _, rs in _bands(rows, n):
+                if rs:
+                    k = sum(r[key] for r in rs)
+                    a, b = wilson_interval(k, len(rs))
+                    # At the band's mean momentum, nudged apart so the bars do not overlap.
+                    mean = sum(r["impact_momentum"] for r in rs) / len(rs)
+                    j = 2 * i + (key == "not_saved")
+                    xs.append(mean + 0.3 * (j - (2 * len(names) - 1) / 2))
+                    ps.append(k / len(rs))
+                    los.append(max(0.0, k / len(rs) - a))  # rounding can make these -1e-17
+                    his.append(max(0.0, b - k / len(rs)))
+            ax.errorbar(xs, ps, yerr=[los, his], marker="o", capsize=3, color=colour,
+                        linestyle=style, label=label)
     ax.set_xlabel("impact momentum m·v (N·s)")
-    ax.set_ylabel("fall probability (95 % Wilson)")
+    ax.set_ylabel("probability (95 % Wilson)")
     ax.set_ylim(-0.05, 1.05)
     ax.grid(alpha=0.3)
-    ax.legend()
+    ax.legend(fontsize="small")
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)

@@ -161,6 +161,23 @@ def test_classical_controller_saves_what_locked_waist_cannot(env):
     assert not _episode(env, ModelZmpController(), ball_mass=4.5, release_angle_deg=30.0)[0]
 
 
+def test_locked_waist_light_ball_feet_stay_planted(env):
+    """``info["foot_slide"]``: 0 at the hit, and the locked robot standing after a light ball keeps
+    its feet within the fall-probability sweep's 2 cm (measured ≈ 0.5 cm)."""
+    from reproduction.fall_probability import SLIDE_THRESHOLD_M
+
+    obs, info = env.reset(options={"ball_mass": 3.0, "release_angle_deg": 30.0})
+    assert info["foot_slide"] == 0.0
+    worst, policy = 0.0, LockedWaist()
+    while True:
+        obs, _, terminated, truncated, info = env.step(policy(obs, info))
+        worst = max(worst, info["foot_slide"])
+        if terminated or truncated:
+            break
+    assert not terminated
+    assert 0.0 < worst < SLIDE_THRESHOLD_M == 0.02
+
+
 def test_env_reset_after_hit_and_reproducible(env):
     obs, info = env.reset(seed=3, options={"ball_mass": 3.0})
     assert info["hit"] == 1 and info["impact_momentum"] > 0
@@ -209,6 +226,14 @@ def test_fall_probability_smoke(server, tmp_path):
     assert fp.main(["--smoke", "--sim", server.address, "--out", str(tmp_path)]) == 0
     report = (tmp_path / "fall-probability.md").read_text()
     assert "| locked | 4 |" in report and "Wilson" in report
+    assert "not-saved probability" in report and "Not saved (fall or foot slide ≥ 2.0 cm)" in report
+    import csv
+
+    with open(tmp_path / "fall-probability.csv", newline="") as f:
+        rows = list(csv.DictReader(f))
+    assert len(rows) == 8 and {"max_foot_slide_m", "not_saved"} <= set(rows[0])
+    for r in rows:  # not saved = fall or slide ≥ 2 cm
+        assert int(r["not_saved"]) == int(int(r["fallen"]) or float(r["max_foot_slide_m"]) >= 0.02)
     assert (tmp_path / "fall-probability.png").stat().st_size > 0
     lo, hi = fp.wilson_interval(0, 10)
     assert lo == 0.0 and 0.25 < hi < 0.35

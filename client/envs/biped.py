@@ -27,6 +27,11 @@ Sections 3.1 and 4.2, Fig. 3) as a Gymnasium environment over the ZeroMQ remote 
   the waist still (velocity 0) and steps until the scene's hit flag (the ``ballHit`` signal) is
   set, and returns the first observation after the hit. With no ball (``ball_mass=0``) it waits
   ``hit_timeout_s`` of simulated time instead.
+- ``info["foot_slide"]`` (m): how far the feet have slid since the hit, the larger over the two
+  foot sensors of the horizontal (x, y) distance between the sensor's position now and in the
+  observation ``reset()`` returns (the first after the hit; 0 there). From the ``pL``/``pR`` the
+  step's reply already carries: no extra round trip. The paper's feet stay planted (Section 4.2),
+  so a "recovery" that slides them is not one (``reproduction.fall_probability``).
 
 Disturbance: ``ball_mass`` (kg) and ``release_angle_deg`` (° above horizontal) fix the ball;
 ``ball_mass_range`` / ``release_angle_range`` draw them uniformly per episode from the env's
@@ -114,6 +119,7 @@ class BipedEnv(gym.Env):
         self._centre = (0.0, 0.0)
         self._zmp = (0.0, 0.0)
         self._hit = {}
+        self._feet0: tuple = ()
 
     # --- helpers ---------------------------------------------------------------------------
     def _call(self, name: str, *args: Any) -> Any:
@@ -126,6 +132,13 @@ class BipedEnv(gym.Env):
         if self._scene_ball[1] != angle_deg:
             self._call("setParameter@Robot", "release_angle_deg", angle_deg)
         self._scene_ball = (mass, angle_deg)
+
+    def _foot_slide(self, raw: dict) -> float:
+        """Largest horizontal displacement (m) of the foot sensors since ``_feet0``."""
+        if not self._feet0:
+            return 0.0
+        return max(math.hypot(p[0] - p0[0], p[1] - p0[1])
+                   for p, p0 in zip((raw["pL"], raw["pR"]), self._feet0))
 
     def _observe(self, raw: dict) -> tuple[np.ndarray, dict]:
         px, py, fz = zmp_from_observation(raw, self.d)
@@ -141,6 +154,7 @@ class BipedEnv(gym.Env):
             "lean": pitch_from_quaternion(raw["pelvisQuat"]),
             "lean_rate": float(raw["pelvisAngVel"][1]),
             "hit": int(raw["hit"]),
+            "foot_slide": self._foot_slide(raw),
         }
         return np.clip(obs, self.observation_space.low, self.observation_space.high), info
 
@@ -170,6 +184,7 @@ class BipedEnv(gym.Env):
         max_wait = int(round(self.hit_timeout_s / self.dt))
         if not raw["hit"] and max_wait > 1:  # the rest of the wait, server-side, one round trip
             raw = self._call("stepUntilHit@Robot", max_wait - 1)
+        self._feet0 = (tuple(raw["pL"][:2]), tuple(raw["pR"][:2]))  # foot_slide is measured from here
         obs, info = self._observe(raw)
         hit_time = sim.getFloatSignal("ballHitTime") if raw["hit"] else None
         hit_speed = sim.getFloatSignal("ballHitSpeed") if raw["hit"] else None
