@@ -69,20 +69,17 @@ class SimServer:
         self._stop.set()
 
     def serve_forever(self, watch_parent: int | None = None) -> None:
-        poller = zmq.Poller()
-        poller.register(self.socket, zmq.POLLIN)
         last_gc = time.monotonic()
         try:
             while not self._stop.is_set():
                 timeout_ms = self._poll_timeout_ms()
-                if poller.poll(timeout_ms):
-                    # drain what is there before deciding on a pass
+                if self.socket.poll(timeout_ms, zmq.POLLIN):
+                    # drain what is there before deciding on a pass; EVENTS instead of a
+                    # NOBLOCK recv that raises zmq.Again: no exception on the hot path
                     for _ in range(1000):
-                        try:
-                            frames = self.socket.recv_multipart(zmq.NOBLOCK)
-                        except zmq.Again:
+                        self._handle(self.socket.recv_multipart())
+                        if not self.socket.getsockopt(zmq.EVENTS) & zmq.POLLIN:
                             break
-                        self._handle(frames)
                 if self._pass_allowed() and self._realtime_ready():
                     self._advance()
                 now = time.monotonic()
