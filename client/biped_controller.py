@@ -18,8 +18,9 @@ velocity level of our action that is
 
 where the last term brings the upper body back upright once the lean has gone. The gains were
 chosen by a coarse grid search on the impacts of the calibration (3–10 kg, 0–30° release):
-with them the robot survives impacts up to ≈ 30–33 N·s, against ≈ 17 N·s with the waist locked.
-Units: φ rad, φ̇ rad/s, θ rad, ω rad/s.
+with them the robot survives impacts up to ≈ 30–33 N·s, against ≈ 17 N·s with the waist locked,
+but it does so by bang-bang chattering at ±3 rad/s that slides the feet 17–79 cm (measured in
+``reproduction/fall_probability.py``): it is not a balance recovery with the feet planted. Units: φ rad, φ̇ rad/s, θ rad, ω rad/s.
 """
 from __future__ import annotations
 

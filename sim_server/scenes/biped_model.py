@@ -30,8 +30,11 @@ Why these numbers (the paper gives none beyond "ASIMO"):
 Calibration (``reproduction/fall_probability.py``, 105 impacts, 3–8 kg × 0–30° release): with the
 waist locked the robot stands up to an impact momentum of ≈ 17 N·s and falls in 86 % of the sweep;
 the model-ZMP waist controller (``client/biped_controller.py``) keeps it up to ≈ 30 N·s (18 %
-falls). The default ball, 5 kg from 30° (≈ 27 N·s), therefore always topples a locked robot and is
-saved by a good waist strategy: the regime in which learning can matter.
+falls), but only by chattering the waist so that the feet slide 17–79 cm across the floor: with
+the feet required to stay planted it saves none (fall_probability.py counts a slide ≥ 2 cm as not
+saved). The default ball, 5 kg from 30° (≈ 27 N·s), always topples a locked robot; whether any
+planted-feet waist strategy can save it is open (a smooth forward pitch of 1.5–3 rad/s only
+delays the fall): the calibration still has to be redone.
 """
 from __future__ import annotations
 
