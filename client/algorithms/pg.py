@@ -34,7 +34,6 @@ class PG(GaussianPolicyAgent):
         self.buf = getattr(self, "buf", Trajectories())
         self._refresh_policy()
 
-
     # ------------------------------------------------------------------ observe / update
     def observe(self, obs: np.ndarray, act: np.ndarray, reward: float, next_obs: np.ndarray,
                 terminated: bool, truncated: bool) -> None:
