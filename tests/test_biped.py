@@ -156,9 +156,26 @@ def test_locked_waist_stands_without_ball_and_falls_under_heaviest(env):
     assert fallen
 
 
-def test_classical_controller_saves_what_locked_waist_cannot(env):
+def _slide_episode(env, policy, **options) -> tuple[bool, float]:
+    """(fell, largest foot slide in m) of one episode."""
+    obs, info = env.reset(options=options)
+    slide = 0.0
+    while True:
+        obs, _, terminated, truncated, info = env.step(policy(obs, info))
+        slide = max(slide, info["foot_slide"])
+        if terminated or truncated:
+            return bool(terminated), slide
+
+
+def test_classical_controller_keeps_pelvis_up_only_by_sliding_the_feet(env):
+    """Where the locked waist falls (4.5 kg), the model-ZMP controller keeps the pelvis upright,
+    but (known, issue 5 still open) only by chattering the waist so that the feet slide far past
+    the 2 cm "planted" limit of fall_probability.py. When the scene is recalibrated so that a
+    planted-feet strategy exists, this test must be turned around."""
     assert _episode(env, LockedWaist(), ball_mass=4.5, release_angle_deg=30.0)[0]
-    assert not _episode(env, ModelZmpController(), ball_mass=4.5, release_angle_deg=30.0)[0]
+    fell, slide = _slide_episode(env, ModelZmpController(), ball_mass=4.5, release_angle_deg=30.0)
+    assert not fell
+    assert slide > 0.10
 
 
 def test_locked_waist_light_ball_feet_stay_planted(env):
