@@ -13,11 +13,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from .common import GaussianPolicyAgent, Trajectories, gaussian_log_prob, gaussian_policy, mc_targets, \
+from .common import BatchPolicyAgent, gaussian_log_prob, gaussian_policy, mc_targets, \
     mlp, scope_vars, tf, tf1
 
 
-class ACMC(GaussianPolicyAgent):
+class ACMC(BatchPolicyAgent):
     name = "ac_mc"
 
     # ------------------------------------------------------------------ networks
@@ -39,19 +39,7 @@ class ACMC(GaussianPolicyAgent):
             self.critic_loss, var_list=scope_vars("v"))                        # Eq. (13)
         self.pi_vars = scope_vars("pi/mu")
 
-    def _after_init(self) -> None:
-        self.buf = getattr(self, "buf", Trajectories())
-        self._refresh_policy()
-
-    # ------------------------------------------------------------------ observe / update
-    def observe(self, obs: np.ndarray, act: np.ndarray, reward: float, next_obs: np.ndarray,
-                terminated: bool, truncated: bool) -> None:
-        end = bool(terminated or truncated)
-        self.buf.add(self._norm_obs(obs), self._last_unit, reward, self._norm_obs(next_obs),
-                     terminated, end)
-        if len(self.buf) >= self.hp["batch_steps"]:                         # batch update
-            self.update()
-
+    # ------------------------------------------------------------------ update
     def update(self) -> dict:
         b, gamma = self.buf, self.hp["gamma"]
         segs = list(b.segments())
@@ -73,10 +61,3 @@ class ACMC(GaussianPolicyAgent):
         b.clear()
         self._refresh_policy()
         return {"actor_loss": float(out[0]), "critic_loss": float(out[1])}
-
-    # ------------------------------------------------------------------ save / restore
-    def _extra_state(self) -> dict:
-        return {"buf": self.buf}
-
-    def _load_extra_state(self, state: dict) -> None:
-        self.buf = state["buf"]

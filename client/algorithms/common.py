@@ -333,3 +333,29 @@ class GaussianPolicyAgent(TFAgent):
         a = mu + self.std * self.rng.standard_normal(self.act_dim) if explore else mu
         self._last_unit = a.astype(np.float32)          # the sample itself (log-prob is of this)
         return self._to_env(a)
+
+
+class BatchPolicyAgent(GaussianPolicyAgent):
+    """What the batch methods (pg, ac_mc, ppo) share: collect transitions in `Trajectories`,
+    update once `batch_steps` of them are in (pg: only at an episode end, so that the batch holds
+    N whole trajectories, Eq. (9)); the collected batch is part of the checkpoint."""
+
+    whole_trajectories = False  # pg: True
+
+    def _after_init(self) -> None:
+        self.buf = getattr(self, "buf", Trajectories())
+        self._refresh_policy()
+
+    def observe(self, obs: np.ndarray, act: np.ndarray, reward: float, next_obs: np.ndarray,
+                terminated: bool, truncated: bool) -> None:
+        end = bool(terminated or truncated)
+        self.buf.add(self._norm_obs(obs), self._last_unit, reward, self._norm_obs(next_obs),
+                     terminated, end)
+        if (end or not self.whole_trajectories) and len(self.buf) >= self.hp["batch_steps"]:
+            self.update()
+
+    def _extra_state(self) -> dict:
+        return {"buf": self.buf}
+
+    def _load_extra_state(self, state: dict) -> None:
+        self.buf = state["buf"]

@@ -10,12 +10,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from .common import GaussianPolicyAgent, Trajectories, gaussian_log_prob, gaussian_policy, \
+from .common import BatchPolicyAgent, gaussian_log_prob, gaussian_policy, \
     reward_to_go, scope_vars, tf, tf1
 
 
-class PG(GaussianPolicyAgent):
+class PG(BatchPolicyAgent):
     name = "pg"
+    whole_trajectories = True  # N trajectories per update, Eq. (9)
 
     # ------------------------------------------------------------------ networks
     def _build(self) -> None:
@@ -30,19 +31,7 @@ class PG(GaussianPolicyAgent):
         self.train_op = tf1.train.AdamOptimizer(hp["lr"]).minimize(self.loss)
         self.pi_vars = scope_vars("pi/mu")
 
-    def _after_init(self) -> None:
-        self.buf = getattr(self, "buf", Trajectories())
-        self._refresh_policy()
-
-    # ------------------------------------------------------------------ observe / update
-    def observe(self, obs: np.ndarray, act: np.ndarray, reward: float, next_obs: np.ndarray,
-                terminated: bool, truncated: bool) -> None:
-        end = bool(terminated or truncated)
-        self.buf.add(self._norm_obs(obs), self._last_unit, reward, self._norm_obs(next_obs),
-                     terminated, end)
-        if end and len(self.buf) >= self.hp["batch_steps"]:               # N trajectories
-            self.update()
-
+    # ------------------------------------------------------------------ update
     def update(self) -> dict:
         b = self.buf
         rtg = np.concatenate([reward_to_go(np.asarray(b.rew[s:e]), self.hp["gamma"])
@@ -54,10 +43,3 @@ class PG(GaussianPolicyAgent):
         b.clear()
         self._refresh_policy()
         return {"loss": float(loss)}
-
-    # ------------------------------------------------------------------ save / restore
-    def _extra_state(self) -> dict:
-        return {"buf": self.buf}
-
-    def _load_extra_state(self, state: dict) -> None:
-        self.buf = state["buf"]
