@@ -122,8 +122,7 @@ class SimApi:
         self.sim = sim
         self.clients = clients
         self.bool_params: dict[int, bool] = {}
-        self._scripts: dict = {}
-        self._scripts_of: object = None
+        self._cache_of: object = None  # the engine whose objects and scripts are cached
         self._functions: dict[str, Callable[..., Any]] = {
             name[len("f_"):]: getattr(self, name) for name in dir(self) if name.startswith("f_")
         }
@@ -150,18 +149,30 @@ class SimApi:
             raise ApiError(f"in sim.{name}: {exc}") from None
 
     # --- objects ---------------------------------------------------------------------------
+    def _refresh_cache(self) -> None:
+        """A scene's objects and script functions are fixed while it is loaded (engine contract):
+        read them once per loaded scene, not on every call."""
+        engine = self.sim.engine
+        if self._cache_of is not engine:
+            self._object_list = engine.objects()
+            self._by_handle = {o.handle: o for o in self._object_list}
+            self._scripts = engine.script_functions()
+            self._cache_of = engine
+
     def _objects(self) -> list[SceneObject]:
-        return self.sim.engine.objects()
+        self._refresh_cache()
+        return self._object_list
 
     def _object(self, handle: int, kind: int | None = None) -> SceneObject:
-        for obj in self._objects():
-            if obj.handle == handle:
-                if kind is not None and obj.object_type != kind:
-                    raise ApiError({OBJECT_JOINT: "object is not a joint.",
-                                    OBJECT_SHAPE: "object is not a shape.",
-                                    OBJECT_FORCE_SENSOR: "object is not a force sensor."}[kind])
-                return obj
-        raise ApiError("object does not exist.")
+        self._refresh_cache()
+        obj = self._by_handle.get(handle)
+        if obj is None:
+            raise ApiError("object does not exist.")
+        if kind is not None and obj.object_type != kind:
+            raise ApiError({OBJECT_JOINT: "object is not a joint.",
+                            OBJECT_SHAPE: "object is not a shape.",
+                            OBJECT_FORCE_SENSOR: "object is not a force sensor."}[kind])
+        return obj
 
     def _children(self, parent: int) -> list[SceneObject]:
         return [o for o in self._objects() if o.parent == parent]
@@ -264,7 +275,8 @@ class SimApi:
 
     def f_isHandle(self, client: ClientState, args: list) -> list:
         (handle,) = _check(args, "x")
-        return [isinstance(handle, int) and any(o.handle == handle for o in self._objects())]
+        self._refresh_cache()
+        return [isinstance(handle, int) and handle in self._by_handle]
 
     # --- joints ----------------------------------------------------------------------------
     def _joint(self, handle: int) -> int:
@@ -379,8 +391,7 @@ class SimApi:
     # --- scripts -----------------------------------------------------------------------------
     def f_callScriptFunction(self, client: ClientState, args: list) -> list | WaitForPasses:
         name, _script = _check(args[:2], "sX")
-        if self._scripts_of is not self.sim.engine:  # cached per loaded scene
-            self._scripts, self._scripts_of = self.sim.engine.script_functions(), self.sim.engine
+        self._refresh_cache()
         functions = self._scripts
         fn = functions.get(name)
         if fn is None:
@@ -396,7 +407,8 @@ class SimApi:
         return list(ret) if ret is not None else []
 
     def f_getScriptFunctions(self, client: ClientState, args: list) -> list:
-        return [sorted(self.sim.engine.script_functions())]
+        self._refresh_cache()
+        return [sorted(self._scripts)]
 
     # --- simulation control ----------------------------------------------------------------
     def f_startSimulation(self, client: ClientState, args: list) -> list:

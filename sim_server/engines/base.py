@@ -11,8 +11,8 @@ Handles are small non-negative ints chosen by the engine and stable for the scen
 from __future__ import annotations
 
 import abc
-from dataclasses import dataclass, field
-from typing import Any, Callable, Sequence
+from dataclasses import dataclass
+from typing import Callable, Sequence
 
 # Object types and joint subtypes, with CoppeliaSim's numbers (spec 4.7).
 OBJECT_SHAPE = 0
@@ -64,13 +64,6 @@ class SignalStore:
         self.string: dict[str, bytes] = {}
 
 
-@dataclass
-class EngineInfo:
-    name: str  # engine name, e.g. 'pybullet'
-    scene: str  # scene name, e.g. 'cart_table'
-    extra: dict[str, Any] = field(default_factory=dict)
-
-
 class Engine(abc.ABC):
     """One physics engine holding one scene.
 
@@ -88,7 +81,8 @@ class Engine(abc.ABC):
     # --- scene description -------------------------------------------------------------
     @abc.abstractmethod
     def objects(self) -> list[SceneObject]:
-        """Every object of the scene, parents before children."""
+        """Every object of the scene, parents before children; fixed while the scene is loaded
+        (the protocol layer reads it once per scene)."""
 
     def script_functions(self) -> dict[str, ScriptFunction]:
         """Functions offered to ``sim.callScriptFunction`` as ``'name@Alias'`` keys."""
@@ -156,7 +150,3 @@ class Engine(abc.ABC):
     ) -> None:
         """World-frame force at the centre of mass and torque, for the next pass only."""
         raise EngineError("object is not a shape.")
-
-    # --- info -------------------------------------------------------------------------------
-    def info(self) -> EngineInfo:
-        return EngineInfo(self.engine_name, self.scene_name)
