@@ -26,6 +26,7 @@ Threads: TF sessions use 1 thread; set DRL_TF_THREADS=N to change (client/algori
 from __future__ import annotations
 
 import argparse
+import contextlib
 import csv
 import json
 import os
@@ -89,8 +90,31 @@ class Interrupted(Exception):
     """SIGTERM (or SIGINT) asked for a clean stop."""
 
 
+_pending_signal: list[int] = []     # a signal that arrived while an episode was being recorded
+_recording = False
+
+
 def _on_signal(signum, frame):
+    if _recording:                  # the CSV row and its checkpoint go together: stop just after
+        _pending_signal.append(signum)
+        return
     raise Interrupted(signal.Signals(signum).name)
+
+
+@contextlib.contextmanager
+def _episode_record():
+    """Write an episode's CSV row and checkpoint as one unit that SIGTERM/SIGINT cannot split.
+
+    Without it a signal between the row and the checkpoint leaves a row that no checkpoint covers
+    (harmless for --resume, which truncates the CSV, but a run.json behind its own CSV)."""
+    global _recording
+    _recording = True
+    try:
+        yield
+    finally:
+        _recording = False
+    if _pending_signal:
+        raise Interrupted(signal.Signals(_pending_signal.pop()).name)
 
 
 def _git_commit() -> str | None:
@@ -227,6 +251,8 @@ def main(argv: list[str] | None = None) -> int:
     _write_json(json_path, run)
 
     old_term = signal.signal(signal.SIGTERM, _on_signal)
+    old_int = signal.signal(signal.SIGINT, _on_signal)
+    _pending_signal.clear()
     server = env = agent = None
     code, state = EXIT_OK, dict(ckpt)
     try:
@@ -261,16 +287,16 @@ def main(argv: list[str] | None = None) -> int:
             run["message"] = f"sim server process exited: {type(e).__name__}: {e}"
         else:
             run["status"], run["message"] = "failed", f"{type(e).__name__}: {e}"
-            _finish(run, state, json_path, agent, env, server, old_term)
+            _finish(run, state, json_path, agent, env, server, (old_term, old_int))
             raise
-    _finish(run, state, json_path, agent, env, server, old_term)
+    _finish(run, state, json_path, agent, env, server, (old_term, old_int))
     if code != EXIT_OK:
         print(f"drl-train: {run['status']}: {run['message']} "
               f"(checkpoint after episode {run['episodes_done']} in {out})", file=sys.stderr)
     return code
 
 
-def _finish(run, state, json_path, agent, env, server, old_term) -> None:
+def _finish(run, state, json_path, agent, env, server, old_handlers) -> None:
     last = read_checkpoint(json_path.parent) or state
     run["episodes_done"] = last["episodes_done"]
     run["total_wall_time_s"] = last["wall_time_s"]
@@ -283,7 +309,8 @@ def _finish(run, state, json_path, agent, env, server, old_term) -> None:
                 closer()
         except Exception:
             pass
-    signal.signal(signal.SIGTERM, old_term)
+    signal.signal(signal.SIGTERM, old_handlers[0])
+    signal.signal(signal.SIGINT, old_handlers[1])
 
 
 # ----------------------------------------------------------------------------- Algorithm 1
@@ -319,10 +346,11 @@ def train_loop(env, agent, seed: int, episodes: int, state: dict, out: Path, csv
             state = {"episodes_done": ep, "running_score": running, "wall_time_s": wall,
                      "sim_time_s": state["sim_time_s"] + sim_time,
                      "total_steps": state["total_steps"] + steps}
-            writer.writerow([ep, steps, f"{score:.6f}", f"{running:.6f}", f"{wall:.3f}",
-                             f"{state['sim_time_s']:.3f}"])
-            f.flush()
-            write_checkpoint(out, agent, state)
+            with _episode_record():
+                writer.writerow([ep, steps, f"{score:.6f}", f"{running:.6f}", f"{wall:.3f}",
+                                 f"{state['sim_time_s']:.3f}"])
+                f.flush()
+                write_checkpoint(out, agent, state)
             session_steps += steps
             bar.update(1)
             bar.set_postfix(score=f"{score:.1f}", running=f"{running:.1f}",
