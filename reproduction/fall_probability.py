@@ -1,14 +1,15 @@
 """Fall probability of the struck biped (the abstract's claim; the paper's stated future work:
 "change the weight and height of the iron ball", Section 5), per waist strategy.
 
-Sweep (the same impacts for every strategy, so the comparison is paired): ball mass 3.0–8.0 kg in
-0.25 kg steps (21 masses) × release angle 0°, 7.5°, 15°, 22.5°, 30° above horizontal (5 angles;
-release heights L(1 + sin α) = 1.00–1.50 m above the strike point with the 1 m rod) = 105
-impacts, impact momentum m·v ≈ 13–43 N·s (v measured by the scene just before contact).
-Why this range: with the waist locked the robot stands up to ≈ 17 N·s, so it falls in most of
-the sweep; the classical model-ZMP controller keeps it from falling up to ≈ 30 N·s (but only by sliding
-its feet: see "Saved" below); above ≈ 35 N·s nothing we
-tried saves it. ``--smoke``: 4 impacts (3 and 8 kg at 0° and 30°), for CI.
+Sweep (the same impacts for every strategy, so the comparison is paired): ball mass 3.2–4.7 kg in
+0.1 kg steps (16 masses) × release angle 0°, 5°, …, 30° above horizontal (7 angles; release
+heights L(1 + sin α) = 1.00–1.50 m above the strike point with the 1 m rod) = 112 impacts,
+impact momentum m·v ≈ 14–26 N·s (v measured by the scene just before contact). Why this range
+(the calibration in ``sim_server/scenes/biped_model.py``): with the waist locked the robot stands
+up to ≈ 17–18 N·s, so it falls in most of the sweep; the model-ZMP waist controller keeps it up
+with the feet planted to ≈ 19–20 N·s; the capture limit of a 0.24 m foot (≈ 22 N·s) bounds what
+any waist strategy can do, and the sweep runs a little past it. ``--smoke``: 4 impacts (3.0 and
+4.7 kg at 0° and 30°), for CI.
 
 Each impact is one ``BipedEnv`` episode over the real server: the ball strikes, the strategy acts
 for 3 s (300 steps); a fall is the env's termination (pelvis lean beyond 15°).
@@ -16,15 +17,15 @@ for 3 s (300 steps); a fall is the env's termination (pelvis lean beyond 15°).
 Saved = no fall within the 3 s AND the feet stayed planted: the largest foot slide of the
 episode (``BipedEnv``'s ``info["foot_slide"]``: horizontal displacement of either foot sensor
 since the hit) below ``SLIDE_THRESHOLD_M`` = 2 cm. The paper's feet "did not leave the ground"
-(Section 4.2); a controller that keeps the pelvis upright by vibrating the robot across the floor
-(the model-ZMP controller bang-bangs the waist ±3 rad/s every few steps) does not recover
-balance. Why 2 cm (measured over the full sweep): the locked robot, which cannot slide its feet
-on purpose, stays below it — 0.2–0.7 cm when it stands, ≤ 1.5 cm when it falls (the sensor, 4 cm
-above the sole, swings forward as the foot tips over its toe) — while every no-fall impact of the
-model-ZMP controller moves the feet 17–79 cm (and 9 cm with no ball at all). The threshold lies
-far from both populations: any value between 1 and 16 cm gives the same verdicts in this sweep.
+(Section 4.2); a policy that keeps the pelvis upright by vibrating the robot across the floor
+does not recover balance. Why 2 cm: the locked robot, which cannot slide its feet on purpose,
+stays below it (0.2–0.7 cm when it stands, ≤ 1.5 cm when it falls: the sensor, 4 cm above the
+sole, swings forward as the foot tips over its toe), while a bang-bang waist without the scene's
+acceleration limit slid the feet 17–79 cm (previous calibration). The report prints the slides
+measured in its own run, so the threshold can be checked against them.
 
-Strategies: ``locked`` (waist held still), ``model_zmp`` (``client.biped_controller``), and the
+Strategies: ``locked`` (waist held still), ``model_zmp`` (``client.biped_controller``: lean
+feedback from a pelvis IMU), ``zmp_feedback`` (the same from the agents' own four-number state), and the
 trained DDPG / model-based MPC agents when checkpoint directories are given (``--ddpg DIR``,
 ``--mbmpc DIR``; a run directory of ``client.train``, its ``checkpoint`` or the ``agent``
 directory inside it). A strategy whose checkpoint is missing is skipped with a message.
@@ -46,14 +47,14 @@ from typing import Callable
 
 import numpy as np
 
-from client.biped_controller import LockedWaist, ModelZmpController
+from client.biped_controller import LockedWaist, ModelZmpController, ZmpFeedback
 from client.envs.biped import BipedEnv
 
-MASSES_KG = tuple(3.0 + 0.25 * i for i in range(21))
-ANGLES_DEG = (0.0, 7.5, 15.0, 22.5, 30.0)
-SMOKE_IMPACTS = ((3.0, 0.0), (3.0, 30.0), (8.0, 0.0), (8.0, 30.0))
+MASSES_KG = tuple(round(3.2 + 0.1 * i, 2) for i in range(16))
+ANGLES_DEG = tuple(5.0 * i for i in range(7))
+SMOKE_IMPACTS = ((3.0, 0.0), (3.0, 30.0), (4.7, 0.0), (4.7, 30.0))
 SLIDE_THRESHOLD_M = 0.02  # feet "planted": largest foot slide below 2 cm (module doc)
-MOMENTUM_BANDS = (10.0, 15.0, 20.0, 25.0, 30.0, 35.0, 40.0, 50.0)  # N·s
+MOMENTUM_BANDS = (12.0, 14.0, 16.0, 17.0, 18.0, 19.0, 20.0, 22.0, 24.0, 28.0)  # N·s
 Policy = Callable[[np.ndarray, dict], np.ndarray]
 
 
@@ -194,13 +195,12 @@ def write_report(rows: list[dict], out: Path, smoke: bool, skipped: list[str]) -
              f"- **Not saved**: a fall, OR the feet slid: the largest horizontal displacement of "
              f"either foot sensor since the hit reached {thr} cm. The paper's feet stay on the "
              "ground (Section 4.2); keeping the pelvis upright by vibrating the robot across the "
-             f"floor is not a balance recovery. Why {thr} cm: the locked robot, which has no way to "
-             "slide its feet on purpose, stays below it (full sweep: 0.2–0.7 cm standing, ≤ 1.5 cm "
-             "while it tips over its toes), while the model-ZMP controller's no-fall impacts move "
-             "the feet 17–79 cm: the threshold lies far from both (any value between 1 and 16 cm "
-             "gives the same verdicts).", "",
-             ("Sweep: smoke, 3 and 8 kg at 0° and 30° release." if smoke else
-              f"Sweep: ball mass {MASSES_KG[0]:g}–{MASSES_KG[-1]:g} kg in 0.25 kg steps × release "
+             f"floor is not a balance recovery. Why {thr} cm: see the module docstring; the "
+             "slides measured in this run are listed below.", "",
+             ("Sweep: smoke, " + ", ".join(f"{m:g} kg at {a:g}°" for m, a in SMOKE_IMPACTS) + " release."
+              if smoke else
+              f"Sweep: ball mass {MASSES_KG[0]:g}–{MASSES_KG[-1]:g} kg in "
+              f"{MASSES_KG[1] - MASSES_KG[0]:.2g} kg steps × release "
               "angle " + ", ".join(f"{a:g}°" for a in ANGLES_DEG) + " above horizontal (1 m rod: "
               "release 1.00–1.50 m above the strike point); impact momentum = mass × ball speed "
               "measured just before contact."), "",
@@ -280,8 +280,10 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     env = BipedEnv(address=args.sim)
     try:
+        w_max = float(env.action_space.high[0])
         policies: dict[str, Policy] = {"locked": LockedWaist(),
-                                       "model_zmp": ModelZmpController(max_velocity=float(env.action_space.high[0]))}
+                                       "model_zmp": ModelZmpController(max_velocity=w_max),
+                                       "zmp_feedback": ZmpFeedback(max_velocity=w_max)}
         skipped = []
         for algo, directory in (("ddpg", args.ddpg), ("mbmpc", args.mbmpc)):
             if directory is None:

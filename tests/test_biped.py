@@ -22,7 +22,7 @@ from client.server_process import SimServerProcess
 from client.zmp import read_zmp
 
 G = 9.81
-HEAVIEST_KG = 8.0  # heaviest ball of the fall-probability sweep
+HEAVIEST_KG = 4.7  # heaviest ball of the fall-probability sweep
 
 
 @pytest.fixture(scope="module")
@@ -167,15 +167,32 @@ def _slide_episode(env, policy, **options) -> tuple[bool, float]:
             return bool(terminated), slide
 
 
-def test_classical_controller_keeps_pelvis_up_only_by_sliding_the_feet(env):
-    """Where the locked waist falls (4.5 kg), the model-ZMP controller keeps the pelvis upright,
-    but (known, issue 5 still open) only by chattering the waist so that the feet slide far past
-    the 2 cm "planted" limit of fall_probability.py. When the scene is recalibrated so that a
-    planted-feet strategy exists, this test must be turned around."""
-    assert _episode(env, LockedWaist(), ball_mass=4.5, release_angle_deg=30.0)[0]
-    fell, slide = _slide_episode(env, ModelZmpController(), ball_mass=4.5, release_angle_deg=30.0)
+def test_classical_controller_saves_with_feet_planted_where_the_locked_waist_falls(env):
+    """The calibration's claim (biped_model): a ball the locked robot falls from (3.5 kg from 30°,
+    ≈ 19 N·s) is one the model-ZMP waist controller rides out for the whole 3 s with the feet
+    planted (slide below the sweep's 2 cm; measured < 1 cm), so a waist strategy exists."""
+    from reproduction.fall_probability import SLIDE_THRESHOLD_M
+
+    assert _episode(env, LockedWaist(), ball_mass=3.5, release_angle_deg=30.0)[0]
+    fell, slide = _slide_episode(env, ModelZmpController(), ball_mass=3.5, release_angle_deg=30.0)
     assert not fell
-    assert slide > 0.10
+    assert slide < SLIDE_THRESHOLD_M
+
+
+def test_waist_servo_obeys_its_acceleration_limit(env):
+    """A bang-bang command (±3 rad/s every step) changes the waist's velocity by at most
+    a_max·dt per 10 ms step (plus the position-correction term's small share), so no policy can
+    vibrate the robot across the floor."""
+    a_max = env.params["waist_max_acceleration"]
+    obs, info = env.reset(options={"ball_mass": 0.0})
+    rates = [float(obs[3])]
+    for k in range(40):
+        obs, *_ = env.step([3.0 if k % 2 == 0 else -3.0])
+        rates.append(float(obs[3]))
+    jumps = np.abs(np.diff(rates))
+    assert jumps.max() <= 1.5 * a_max * env.dt      # never the 6 rad/s a free servo would do
+    assert jumps.max() >= 0.5 * a_max * env.dt      # and the command does get through
+    assert max(abs(r) for r in rates) < 0.5         # the velocity never builds up
 
 
 def test_locked_waist_light_ball_feet_stay_planted(env):
@@ -248,7 +265,7 @@ def test_fall_probability_smoke(server, tmp_path):
 
     with open(tmp_path / "fall-probability.csv", newline="") as f:
         rows = list(csv.DictReader(f))
-    assert len(rows) == 8 and {"max_foot_slide_m", "not_saved"} <= set(rows[0])
+    assert len(rows) == 12 and {"max_foot_slide_m", "not_saved"} <= set(rows[0])  # 3 strategies × 4
     for r in rows:  # not saved = fall or slide ≥ 2 cm
         assert int(r["not_saved"]) == int(int(r["fallen"]) or float(r["max_foot_slide_m"]) >= 0.02)
     assert (tmp_path / "fall-probability.png").stat().st_size > 0

@@ -89,7 +89,7 @@ class BipedEnv(gym.Env):
                  zmp_unit: str = "m", hit_timeout_s: float = 2.0, timeout_s: float = 5.0,
                  remote: Any | None = None) -> None:
         """``address``: a running server (``tcp://host:port``); None starts one with ``engine``.
-        ``ball_mass`` / ``release_angle_deg``: None keeps the scene's (5 kg, 30°).
+        ``ball_mass`` / ``release_angle_deg``: None keeps the scene's (3.25 kg, 30°).
         ``remote``: an already connected client object with ``require('sim')`` (in-process
         comparison); overrides ``address``."""
         if zmp_unit not in ZMP_UNITS:

@@ -11,30 +11,36 @@ Why these numbers (the paper gives none beyond "ASIMO"):
 * Mass distribution: about half of the mass (25 kg: trunk, rigid arms, head and backpack) above the
   waist pitch joint, as in a human (≈ 0.5–0.6 of body mass above the hips). That is what makes the
   upper body a useful "cart" for model ZMP control (Section 3.1): its reaction moves the ZMP.
-* Foot sole 0.22 m × 0.12 m: ASIMO-sized; it gives a support polygon of ±0.11 m in x, so that a
+* Foot sole 0.24 m × 0.12 m: ASIMO-sized; it gives a support polygon of ±0.12 m in x, so that a
   push in x moves the ZMP to the toe within a few centimetres of CoM travel (Fig. 12).
 * Sensor height d = 0.04 m: a six-axis sensor sits between a thin, light sole plate and the ankle
   block (Section 2.1, "at the joint between the sole of the foot and the ankle joint"). The sole
   below the sensor is kept light (0.2 kg) because Eqs. (1)–(2) assume the sensor sees the whole
   ground reaction; the sole's weight is the only (small, static) error left.
-* Joint heights (ankle 0.09, knee 0.40, hip 0.70, waist 0.80, shoulder 1.10, head top 1.30 m)
-  follow ASIMO's short-legged proportions; the CoM stands at 0.72 m, above the foot centre,
+* Joint heights (ankle 0.09, knee 0.40, hip 0.70, waist 0.80, shoulder 1.14, head top 1.30 m)
+  follow ASIMO's short-legged proportions; the CoM stands at 0.74 m, above the foot centre,
   so standing still puts the ZMP at the centre of the support polygon (Section 4.2).
 * Pendulum: a 1.0 m rod of 0.02 kg ("hard and the weight is negligible", Section 3.1) carrying an
   iron ball, released 30° above horizontal (Fig. 3a). Its centre at the bottom of the swing is at
-  the upper back's height (1.00 m), so the ball strikes horizontally at
+  the upper back's height (1.08 m, just below the shoulders), so the ball strikes horizontally at
   v = sqrt(2 g L (1 + sin 30°)) ≈ 5.4 m/s. The ball's radius is that of a 5 kg solid iron ball
   (ρ = 7870 kg/m³, r ≈ 0.053 m) and stays fixed when the mass is swept, so that the contact
   geometry does not change with the mass (lighter balls are then hollow iron shells).
 
-Calibration (``reproduction/fall_probability.py``, 105 impacts, 3–8 kg × 0–30° release): with the
-waist locked the robot stands up to an impact momentum of ≈ 17 N·s and falls in 86 % of the sweep;
-the model-ZMP waist controller (``client/biped_controller.py``) keeps it up to ≈ 30 N·s (18 %
-falls), but only by chattering the waist so that the feet slide 17–79 cm across the floor: with
-the feet required to stay planted it saves none (fall_probability.py counts a slide ≥ 2 cm as not
-saved). The default ball, 5 kg from 30° (≈ 27 N·s), always topples a locked robot; whether any
-planted-feet waist strategy can save it is open (a smooth forward pitch of 1.5–3 rad/s only
-delays the fall): the calibration still has to be redone.
+Calibration (measured with the strategies of ``reproduction/fall_probability.py``). What a
+waist can do for a robot struck with its feet planted is bounded by physics: the toe edge can
+stop a forward CoM velocity of at most (x_toe − x_CoM)·sqrt(g/z_c) ≈ 0.44 m/s (the capture limit
+of the linear inverted pendulum), an impact momentum of ≈ 22 N·s here, and the waist only helps
+by taking the impact's spin about the CoM into the upper body instead of tipping the legs. The
+dimensions were chosen so that this help is as large as it can be, and measurable: a strike
+high on the back (1.08 m; at 1.00 m the locked and the best waist threshold were within 2 N·s of
+each other), the 0.24 m foot, and the scene's waist acceleration limit (``biped_pybullet``). Measured: with the waist locked the robot stands after impacts
+up to ≈ 17–18 N·s; the model-ZMP waist controller (``client/biped_controller.py``) keeps it up,
+feet planted (slide < 1 cm), up to ≈ 19–20 N·s; none of the ≈ 90 open-loop waist profiles and
+≈ 200 feedback gains we tried saved an impact above ≈ 21 N·s. The default ball, 3.25 kg released
+from 30° (≈ 17.6 N·s), topples the locked robot (after ≈ 1.8 s) and is one the waist can save:
+the task the agents train on. The previous calibration (1.00 m strike, 0.22 m foot, 5 kg ball,
+no waist acceleration limit) had no planted-feet save at its default ball at all.
 """
 from __future__ import annotations
 
@@ -57,7 +63,7 @@ class Box:
 @dataclass(frozen=True)
 class BipedDimensions:
     # --- foot: sole plate below the force/torque sensor, ankle block above it -----------------
-    foot_length: float = 0.22  # m, x
+    foot_length: float = 0.24  # m, x
     foot_width: float = 0.12  # m, y
     sensor_height: float = 0.04  # m, d of Eqs. (1)–(2): sensor origin above the ground
     sole_mass: float = 0.2  # kg, below the sensor: kept light (see module doc)
@@ -75,7 +81,7 @@ class BipedDimensions:
     trunk_mass: float = 17.0  # kg, 0.22 × 0.34 × 0.30 m box from the waist to the shoulders
     arm_mass: float = 2.5  # kg each, rigid at the sides (Section 5: arms fixed to the body)
     head_mass: float = 3.0  # kg
-    shoulder_height: float = 1.10  # m
+    shoulder_height: float = 1.14  # m
     height: float = 1.30  # m, top of the head
     trunk_depth: float = 0.22  # m, x: the back surface is at x = −0.11 m
     trunk_width: float = 0.34  # m, y
@@ -109,11 +115,11 @@ class BipedDimensions:
 class PendulumDimensions:
     rod_length: float = 1.0  # m, pivot to ball centre
     rod_mass: float = 0.02  # kg: near massless but not zero (a zero mass link is static in URDF)
-    ball_mass: float = 5.0  # kg, nominal (swept by the fall-probability study)
+    ball_mass: float = 3.25  # kg, nominal (swept by the fall-probability study)
     ball_radius: float = field(
         default_factory=lambda: (5.0 / (IRON_DENSITY * 4.0 / 3.0 * math.pi)) ** (1.0 / 3.0)
     )  # m, of a 5 kg solid iron ball
-    strike_height: float = 1.00  # m, ball centre at the bottom of the swing: the upper back
+    strike_height: float = 1.08  # m, ball centre at the bottom of the swing: the upper back
     release_angle_deg: float = 30.0  # above horizontal, behind the robot (Fig. 3a)
     overlap: float = 0.005  # m the ball would sink into the back at the bottom: strike just before
 

@@ -15,6 +15,11 @@ Control:
   velocity motor alone lets the joint creep (~2 mrad/s under the contact solver's residual), so
   the servo integrates the commanded velocity into a reference angle q_ref (clipped to the joint
   range) and asks for ω + ``WAIST_POSITION_GAIN`` · (q_ref − q): a velocity servo without drift.
+  The servo's velocity reference ω follows the command at most ``waist_max_acceleration``
+  (30 rad/s²) fast, as a real joint's drive and jerk limits make it do: without that limit a
+  policy that flips ±3 rad/s every step (DDPG and the MPC found such) shakes the robot so that
+  the feet slide across the floor (measured 17–79 cm), which is not balance recovery; with it
+  the best waist strategies keep the feet within 1 cm.
 * Pendulum (alias ``pendulumJoint``): free; angle 0 hangs down, the release angle
   90° + α puts the rod α above horizontal behind the robot (Fig. 3a).
 
@@ -39,7 +44,8 @@ Script functions (``sim.callScriptFunction('name@Robot', ...)``):
 * ``setParameter@Robot(name, value)`` (stopped only) and ``getParameters@Robot()`` -> dict:
   ``ball_mass`` (kg; 0 = no ball: the pendulum is held at its release angle),
   ``release_angle_deg`` (° above horizontal), ``waist_max_velocity`` (rad/s),
-  ``waist_max_torque`` (N·m), plus read-only dimensions the client may need.
+  ``waist_max_torque`` (N·m), ``waist_max_acceleration`` (rad/s²), plus read-only dimensions
+  the client may need.
 * ``envStep@Robot(waist_velocity)``: set the waist velocity target (rad/s, clipped), run one pass
   (``advances``), reply the observation dict of ``getObservation@Robot``.
 * ``getObservation@Robot()`` -> dict: ``t`` (s), ``hit`` (0/1), ``fL``/``tL``/``fR``/``tR``
@@ -76,12 +82,14 @@ WAIST_POSITION_GAIN = 10.0  # 1/s: removes creep within ~0.1 s, far below the 10
 SOLVER_ITERATIONS = 50  # contact accuracy: the CoP check and the 2 % weight test need it
 
 DEFAULT_PARAMETERS = {
-    "ball_mass": 5.0,  # kg
+    "ball_mass": 3.25,  # kg
     "release_angle_deg": 30.0,  # Fig. 3a
     # rad/s (≈ 170°/s, a fast but plausible hip pitch rate). Calibration: with ±2 rad/s the best
     # lean feedback found saves balls up to ≈ 4 kg only, with ±3 rad/s up to ≈ 6 kg (30° release).
     "waist_max_velocity": 3.0,
     "waist_max_torque": 500.0,  # N·m: never binding at |ω| ≤ 2 rad/s except at a step change
+    # rad/s²: the servo slews its velocity reference at most this fast (module doc, Control).
+    "waist_max_acceleration": 30.0,
 }
 
 
@@ -100,6 +108,7 @@ class PybulletBiped(PybulletEngine):
         self._time = 0.0
         self._ball_speed = 0.0
         self._waist_ref = 0.0  # rad, integrated waist velocity command
+        self._waist_w = 0.0  # rad/s, the servo's velocity reference (slewed towards the command)
         super().__init__(signals)
         self._reset_signals()
 
@@ -224,6 +233,7 @@ class PybulletBiped(PybulletEngine):
         super().start()
         self._running, self._time, self._ball_speed = True, 0.0, 0.0
         self._waist_ref = self.get_joint_position(self.waist)
+        self._waist_w = 0.0
         self._reset_signals()
 
     def stop(self) -> None:
@@ -236,7 +246,9 @@ class PybulletBiped(PybulletEngine):
         """Velocity servo with position correction (module doc), aimed at the pass's midpoint."""
         e = self._entries[self.waist]
         d = self.robot_dims
-        w = e.target_velocity
+        dw = self.parameters["waist_max_acceleration"] * dt
+        self._waist_w += max(-dw, min(dw, e.target_velocity - self._waist_w))
+        w = self._waist_w
         ref_mid = min(d.waist_upper, max(d.waist_lower, self._waist_ref + 0.5 * w * dt))
         self._waist_ref = min(d.waist_upper, max(d.waist_lower, self._waist_ref + w * dt))
         q = self.get_joint_position(self.waist)
