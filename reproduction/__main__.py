@@ -99,9 +99,14 @@ def main(argv: list[str] | None = None) -> int:
         ref, note = reference.reference_scores(root, steps, sims[0] if sims else None)
         header.append(note)
         print(note)
+    if group == "biped" and "13" in wanted:
+        ref, note = reference.biped_reference_scores(max(s.max_steps for s in specs),
+                                                     sims[0] if sims else None)
+        header.append(note)
+        print(note)
     for fig in wanted:
         draw = DRAW[fig]
-        png = draw(df, root, ref) if fig in ("9", "10") else draw(df, root)
+        png = draw(df, root, ref) if fig in ("9", "10", "13") else draw(df, root)
         md = diff.write_diff(fig, df, root, header)
         print(f"figure {fig}: {png} ({png.with_suffix('.csv').name}), diff {md}")
     return 0

@@ -168,8 +168,9 @@ def figure_11(df: pd.DataFrame, out_dir: Path) -> Path:
         return _save(fig, times, Path(out_dir), "figure-11")
 
 
-def figure_13(df: pd.DataFrame, out_dir: Path) -> Path:
-    """(a) per-episode score, (b) running score: min-max band over the 5 runs and their mean."""
+def figure_13(df: pd.DataFrame, out_dir: Path, ref: dict | None = None) -> Path:
+    """(a) per-episode score, (b) running score: min-max band over the 5 runs and their mean;
+    dashed: the non-learning strategies' scores on the same ball (``reference.biped_reference_scores``)."""
     table = band_table(df, ["algorithm"], ("score", "running_score"))
     with plt.rc_context(STYLE):
         fig, axes = plt.subplots(1, 2, figsize=(9, 3.4), sharey=True)
@@ -179,11 +180,15 @@ def figure_13(df: pd.DataFrame, out_dir: Path) -> Path:
                 t = table[table.algorithm == algo]
                 if len(t):
                     _band(ax, t, col, color, ALGO_LABELS[algo])
+            for (name, score), style in zip((ref or {}).items(), ((0, (2, 2)), (0, (6, 3)))):
+                ax.axhline(score, color="0.35", ls=style, lw=1.2, label=name)
             ax.set_title(title)
             ax.set_xlabel("Episode")
         axes[0].set_ylabel("Score (5 runs: mean, min–max)")
         axes[1].legend(frameon=False)
         fig.tight_layout()
+        table = table.assign(**{f"reference_{k.replace(' ', '_').replace('-', '_')}": v
+                                for k, v in (ref or {}).items()})
         return _save(fig, table, Path(out_dir), "figure-13")
 
 

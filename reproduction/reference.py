@@ -87,3 +87,50 @@ def reference_scores(root: Path, max_steps: dict[str, int], address: str | None 
     note = "; ".join(f"{t}: LQR {means[t]:.1f} (mean of {len(TASK_SEEDS[t])} episode(s), "
                      f"{max_steps[t]} steps max)" for t in means)
     return means, note
+
+
+BIPED_STRATEGIES = ("waist locked", "model-ZMP controller")
+
+
+def biped_reference_scores(max_steps: int, address: str | None = None
+                           ) -> tuple[dict[str, float] | None, str]:
+    """({strategy: score}, note): the two non-learning strategies of ``client.biped_controller``
+    on the ball the agents train on (the scene's default), scored as a learner's episode is.
+
+    The dashed lines of Fig. 13: what doing nothing and what the classical controller score, so
+    a reader can tell a learner that stays up from one that falls sooner than a locked waist.
+    The episode is deterministic, so one each; not cached (two episodes take about a second, and
+    a cache would outlive a recalibration of the scene)."""
+    server = None
+    try:
+        from client.biped_controller import LockedWaist, ModelZmpController
+        from client.envs.biped import BipedEnv
+
+        if address is None:
+            from client.server_process import SimServerProcess
+            server = SimServerProcess(scene="biped", dt=0.01)
+            address = server.address
+        env = BipedEnv(address=address, max_episode_steps=max_steps)
+        try:
+            w_max = float(env.action_space.high[0])
+            scores, ball = {}, None
+            for name, policy in zip(BIPED_STRATEGIES, (LockedWaist(), ModelZmpController(max_velocity=w_max))):
+                obs, info = env.reset()
+                ball = (info["ball_mass"], info["release_angle_deg"], info["impact_momentum"])
+                total, done = 0.0, False
+                while not done:
+                    obs, reward, terminated, truncated, info = env.step(policy(obs, info))
+                    total += float(reward)
+                    done = terminated or truncated
+                scores[name] = total
+        finally:
+            env.close()
+    except Exception as exc:  # noqa: BLE001 - any failure means "no line", never a failed figure
+        return None, f"no classical reference lines: {type(exc).__name__}: {exc}"
+    finally:
+        if server is not None:
+            server.close()
+    note = (f"reference lines (the training ball, {ball[0]:g} kg from {ball[1]:g}°, "
+            f"{ball[2]:.1f} N·s; one deterministic episode each, {max_steps} steps max): "
+            + ", ".join(f"{k} {v:.0f}" for k, v in scores.items()))
+    return scores, note

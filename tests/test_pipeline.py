@@ -224,6 +224,12 @@ def test_biped_figures_from_smoke_runs(tmp_path):
         assert set(verdicts) == {c["id"] for c in claims} and set(verdicts.values()) <= VERDICTS
     f13 = pd.read_csv(root / "figure-13.csv")
     assert len(f13) == 2 * runs.SMOKE_EPISODES and (f13.n_runs == 2).all()
+    # The dashed reference lines, scored over the runs' own episode length (smoke: too short
+    # for the locked robot to fall; test_biped checks the fall at full length).
+    locked, classical = f13["reference_waist_locked"].iloc[0], f13["reference_model_ZMP_controller"].iloc[0]
+    steps = runs.specs("biped", "smoke", ["ddpg"], [1])[0].max_steps
+    assert all(9.0 * steps < s <= 10.0 * steps for s in (locked, classical))   # both stand
+    assert "reference lines (the training ball" in (root / "figure-13-diff.md").read_text()
 
 
 # ------------------------------------------------------------- fast checks, no processes
