@@ -14,15 +14,16 @@ Sections 3.1 and 4.2, Fig. 3) as a Gymnasium environment over the ZeroMQ remote 
   The paper does not say. In metres the ZMP term is small (≤ 0.015 while the ZMP is on the soles)
   and r ≈ +10 per step: the reward is mostly "stay up", which is what the agent should learn.
   Centimetres would match the scale of the paper's "about −2000" first-episode MPC scores, but
-  then a ZMP held at the toe (11 cm, where the hit puts it) costs −111 per step, every step
+  then a ZMP held at the toe (12 cm, where the hit puts it) costs −134 per step, every step
   standing is worse than falling, and we measured DDPG learning exactly that: to fall within
   0.6 s (five runs, 80 episodes, scores ≈ −10,000). So metres it is, and the "−2000" claim is
   reported as not comparable. ``zmp_unit='cm'`` or ``'mm'`` is there for that comparison.
 - Terminated: a **fall**, the pelvis (the rigid legs) tilted more than 15° from vertical. The
-  locked robot tips about its toes, and its CoM (0.72 m high) passes over the toe edge (0.11 m
-  ahead) at ≈ 8.6°: beyond it gravity only adds to the fall, and no impact we saw ever came back
-  from more than 8°. 15° is the paper's own "basically impossible to rebalance" limit of the
-  cart–table (Section 4.1). Truncated: after ``max_episode_steps`` (300 = 3 s, Section 4.2).
+  locked robot tips about its toes, and its CoM (0.74 m high) passes over the toe edge (0.12 m
+  ahead) at ≈ 9.2°: beyond it gravity only adds to the fall, and no impact we saw (with the earlier
+  0.22 m foot, toe at 8.6°) ever came back from more than 8°. 15° is the paper's own "basically
+  impossible to rebalance" limit of the cart–table (Section 4.1). Truncated: after
+  ``max_episode_steps`` (300 = 3 s, Section 4.2).
 - The agent acts only once the ball has hit (Fig. 3b): ``reset()`` starts the simulation, holds
   the waist still (velocity 0) and steps until the scene's hit flag (the ``ballHit`` signal) is
   set, and returns the first observation after the hit. With no ball (``ball_mass=0``) it waits
