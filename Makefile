@@ -29,7 +29,10 @@ clean:
 include reproduction/makefile.mk
 
 # Fall probability of the biped over a sweep of ball mass and release height (issue 5):
-# waist locked, the classical model-ZMP controller, and trained agents given as DDPG=DIR MBMPC=DIR.
+# waist locked, the classical controllers, and the trained agents: by default every run that
+# `make figure-13` left (all seeds, pooled); DDPG="DIR ..." MBMPC="DIR ..." choose others.
+DDPG ?= $(wildcard results/runs/biped/ddpg/seed*)
+MBMPC ?= $(wildcard results/runs/biped/mbmpc/seed*)
 .PHONY: fall-probability fall-probability-smoke
 fall-probability: $(STAMP)
 	$(PY) -m reproduction.fall_probability --out results $(if $(DDPG),--ddpg $(DDPG)) $(if $(MBMPC),--mbmpc $(MBMPC))

@@ -28,7 +28,9 @@ Strategies: ``locked`` (waist held still), ``model_zmp`` (``client.biped_control
 feedback from a pelvis IMU), ``zmp_feedback`` (the same from the agents' own four-number state), and the
 trained DDPG / model-based MPC agents when checkpoint directories are given (``--ddpg DIR``,
 ``--mbmpc DIR``; a run directory of ``client.train``, its ``checkpoint`` or the ``agent``
-directory inside it). A strategy whose checkpoint is missing is skipped with a message.
+directory inside it; several directories, e.g. the five seeds of Figure 13, are pooled: every
+impact for each, reported together and per checkpoint). A strategy whose checkpoint is missing is
+skipped with a message.
 
 Output: ``<out>/fall-probability.md`` (fall probability and "not saved" probability — fall OR
 foot slide ≥ 2 cm — with 95 % Wilson intervals, overall and per momentum band),
@@ -121,18 +123,24 @@ def run_impact(env: BipedEnv, policy: Policy, mass: float, angle: float) -> dict
             "not_saved": int(fallen or max_slide >= SLIDE_THRESHOLD_M)}
 
 
-def evaluate(policies: dict[str, Policy], impacts: list[tuple[float, float]], env: BipedEnv,
-             progress: bool = True) -> list[dict]:
+def evaluate(policies: dict[str, list[tuple[str, Policy]]], impacts: list[tuple[float, float]],
+             env: BipedEnv, progress: bool = True) -> list[dict]:
+    """Every impact for every (strategy, checkpoint): a trained agent's strategy pools its runs'
+    checkpoints (e.g. the five seeds of Figure 13), a controller has one entry (checkpoint '')."""
     rows = []
-    for name, policy in policies.items():
-        t0 = time.perf_counter()
-        for mass, angle in impacts:
-            rows.append({"strategy": name, **run_impact(env, policy, mass, angle)})
-        if progress:
-            falls = sum(r["fallen"] for r in rows if r["strategy"] == name)
-            lost = sum(r["not_saved"] for r in rows if r["strategy"] == name)
-            print(f"fall-probability: {name}: {falls}/{len(impacts)} falls, {lost}/{len(impacts)} "
-                  f"not saved ({time.perf_counter() - t0:.1f} s)", file=sys.stderr)
+    for name, entries in policies.items():
+        for checkpoint, policy in entries:
+            t0 = time.perf_counter()
+            mine = []
+            for mass, angle in impacts:
+                mine.append({"strategy": name, "checkpoint": checkpoint,
+                             **run_impact(env, policy, mass, angle)})
+            rows += mine
+            if progress:
+                falls, lost = sum(r["fallen"] for r in mine), sum(r["not_saved"] for r in mine)
+                label = f"{name} ({checkpoint})" if checkpoint else name
+                print(f"fall-probability: {label}: {falls}/{len(impacts)} falls, {lost}/{len(impacts)} "
+                      f"not saved ({time.perf_counter() - t0:.1f} s)", file=sys.stderr)
     return rows
 
 
@@ -206,6 +214,15 @@ def write_report(rows: list[dict], out: Path, smoke: bool, skipped: list[str]) -
               "measured just before contact."), "",
              "Foot slide, measured in this run:", ""]
     lines += [f"- {slide_summary(rows, n)}" for n in names]
+    for n in names:
+        checkpoints = list(dict.fromkeys(r["checkpoint"] for r in rows if r["strategy"] == n))
+        if len(checkpoints) > 1:
+            per = []
+            for c in checkpoints:
+                rs = [r for r in rows if r["strategy"] == n and r["checkpoint"] == c]
+                per.append(f"`{c}` {sum(r['fallen'] for r in rs)}/{len(rs)}")
+            lines += ["", f"**{n}** pools {len(checkpoints)} trained checkpoints, every impact for "
+                      "each (falls per checkpoint: " + ", ".join(per) + ")."]
     lines += ["", "| strategy | impacts | falls | fall probability [95 % Wilson] | "
               f"stood but slid ≥ {thr} cm | not saved | not-saved probability [95 % Wilson] |",
               "|---|---|---|---|---|---|---|"]
@@ -273,28 +290,32 @@ def _plot(rows: list[dict], names: list[str], path: Path) -> None:
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--smoke", action="store_true", help="4 impacts (CI)")
-    ap.add_argument("--ddpg", metavar="DIR", help="trained DDPG run / checkpoint directory")
-    ap.add_argument("--mbmpc", metavar="DIR", help="trained model-based MPC run / checkpoint directory")
+    ap.add_argument("--ddpg", metavar="DIR", nargs="+",
+                    help="trained DDPG run / checkpoint directories (several: pooled, e.g. all seeds)")
+    ap.add_argument("--mbmpc", metavar="DIR", nargs="+",
+                    help="trained model-based MPC run / checkpoint directories (several: pooled)")
     ap.add_argument("--sim", metavar="tcp://HOST:PORT", help="a running sim server (default: start one)")
     ap.add_argument("--out", default="results", help="output directory (default: results)")
     args = ap.parse_args(argv)
     env = BipedEnv(address=args.sim)
     try:
         w_max = float(env.action_space.high[0])
-        policies: dict[str, Policy] = {"locked": LockedWaist(),
-                                       "model_zmp": ModelZmpController(max_velocity=w_max),
-                                       "zmp_feedback": ZmpFeedback(max_velocity=w_max)}
+        policies: dict[str, list[tuple[str, Policy]]] = {
+            "locked": [("", LockedWaist())],
+            "model_zmp": [("", ModelZmpController(max_velocity=w_max))],
+            "zmp_feedback": [("", ZmpFeedback(max_velocity=w_max))]}
         skipped = []
-        for algo, directory in (("ddpg", args.ddpg), ("mbmpc", args.mbmpc)):
-            if directory is None:
+        for algo, directories in (("ddpg", args.ddpg), ("mbmpc", args.mbmpc)):
+            if not directories:
                 print(f"fall-probability: skipping {algo}: no checkpoint given (--{algo} DIR)", file=sys.stderr)
                 skipped.append(algo)
                 continue
-            pol = load_agent_policy(algo, directory, env)
-            if pol is None:
-                skipped.append(algo)
+            loaded = [(str(d), pol) for d in directories
+                      if (pol := load_agent_policy(algo, d, env)) is not None]
+            if loaded:
+                policies[algo] = loaded
             else:
-                policies[algo] = pol
+                skipped.append(algo)
         rows = evaluate(policies, sweep(args.smoke), env)
     finally:
         env.close()

@@ -271,3 +271,28 @@ def test_fall_probability_smoke(server, tmp_path):
     assert (tmp_path / "fall-probability.png").stat().st_size > 0
     lo, hi = fp.wilson_interval(0, 10)
     assert lo == 0.0 and 0.25 < hi < 0.35
+
+
+def test_fall_probability_pools_several_trained_checkpoints(server, tmp_path):
+    """``--ddpg DIR DIR``: every impact for each checkpoint, pooled under one strategy and listed
+    per checkpoint (as ``make fall-probability`` does with the five seeds of Figure 13)."""
+    from client import train
+    from reproduction import fall_probability as fp
+
+    dirs = []
+    for seed in (1, 2):  # tiny real runs: one short episode each, enough for a checkpoint
+        d = tmp_path / f"ddpg{seed}"
+        assert train.main(["--algo", "ddpg", "--task", "biped", "--seed", str(seed), "--episodes", "1",
+                           "--max-episode-steps", "5", "--sim", server.address, "--out", str(d),
+                           "--no-progress"]) == 0
+        dirs.append(str(d))
+    out = tmp_path / "fp"
+    assert fp.main(["--smoke", "--sim", server.address, "--out", str(out), "--ddpg", *dirs]) == 0
+    import csv
+
+    with open(out / "fall-probability.csv", newline="") as f:
+        rows = [r for r in csv.DictReader(f) if r["strategy"] == "ddpg"]
+    assert sorted({r["checkpoint"] for r in rows}) == sorted(dirs)
+    assert len(rows) == 2 * len(fp.SMOKE_IMPACTS)
+    report = (out / "fall-probability.md").read_text()
+    assert f"| ddpg | {len(rows)} |" in report and "pools 2 trained checkpoints" in report
