@@ -109,6 +109,20 @@ def test_ddpg_update_moves_targets_by_tau():
     ag.close()
 
 
+def test_ddpg_preactivation_penalty_is_added_only_when_asked():
+    """Eq. (19)'s actor loss −E[Q(s, mu(s))], plus c·E[pre²] with the optional penalty (off in
+    every shipped file: the paper's DDPG is unchanged)."""
+    from client.algorithms.ddpg import DDPG
+    base = dict(load("biped", "ddpg").params, obs_scale=[1.0] * 4)
+    assert "preactivation_penalty" not in base
+    s = np.random.default_rng(0).normal(size=(16, 4)).astype(np.float32)
+    for c in (0.0, 0.5):
+        ag = DDPG(4, 1, [-3.0], [3.0], dict(base, preactivation_penalty=c), seed=1)
+        loss, q_mu, pre = ag.sess.run([ag.actor_loss, ag.q_mu, ag.mu_pre], {ag.s: s})
+        np.testing.assert_allclose(loss, -q_mu.mean() + c * np.mean(pre ** 2), rtol=1e-5, atol=1e-7)
+        ag.close()
+
+
 def _mbmpc(obs_dim=2, act_dim=1, **kw):
     from client.algorithms.mbmpc import MBMPC
     hp = {"lr": 1e-2, "batch_size": 64, "buffer_size": 5000, "n_candidates": 6, "horizon": 3,

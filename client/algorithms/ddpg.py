@@ -13,6 +13,12 @@ critic's grad_a Q saturates the force within ~100 steps on the cart-table and ne
 critic step, actor step and soft replacement in ONE Session.run, which also returns the new
 actor weights for numpy acting.
 
+`preactivation_penalty` (optional, default 0 = the paper's DDPG): adds c·E[pre²] to the actor's
+loss, where pre is what the output tanh squashes. Once |pre| is large, tanh's slope vanishes
+(1.4e-6 at pre = −7.4, measured on the biped) and the actor can no longer follow grad_a Q, even
+where the critic prefers the other end of the range; the penalty keeps pre where tanh still has
+a slope. An extension beyond the paper, off in every shipped hyperparameter file.
+
 `overlap_update` (throughput, over the wire): the update for step t runs in a worker thread
 while the server simulates step t+1 (Session.run and the ZeroMQ wait both release the GIL), so a
 step costs max(update, round trip) instead of their sum. The actor acting at step t+1 is then
@@ -29,9 +35,11 @@ from .common import ReplayBuffer, TFAgent, dense, mlp_numpy, scope_vars, soft_up
 
 
 def _actor(obs, hidden: int, act_dim: int, name: str):
+    """(mu(s) in [-1, 1], its pre-activation: what tanh squashes)."""
     with tf1.variable_scope(name):
         h = dense(obs, hidden, "l0", "relu")
-        return dense(h, act_dim, "out", "tanh", w_scale=0.1)
+        pre = dense(h, act_dim, "out", w_scale=0.1)
+        return tf.tanh(pre), pre
 
 
 def _critic(obs, act, hidden: int, name: str, reuse: bool = False):
@@ -52,14 +60,17 @@ class DDPG(TFAgent):
         self.r = tf1.placeholder(tf.float32, [None], "r")
         self.s2 = tf1.placeholder(tf.float32, [None, od], "s2")
         self.term = tf1.placeholder(tf.float32, [None], "terminated")
-        mu = _actor(self.s, hp["actor_hidden"], ad, "actor")
+        mu, mu_pre = _actor(self.s, hp["actor_hidden"], ad, "actor")
         self.q = q = _critic(self.s, self.a, hp["critic_hidden"], "critic")
-        q_mu = _critic(self.s, mu, hp["critic_hidden"], "critic", reuse=True)
-        mu_targ = _actor(self.s2, hp["actor_hidden"], ad, "actor_target")
+        self.q_mu = q_mu = _critic(self.s, mu, hp["critic_hidden"], "critic", reuse=True)
+        self.mu_pre = mu_pre
+        mu_targ, _ = _actor(self.s2, hp["actor_hidden"], ad, "actor_target")
         q_targ = _critic(self.s2, mu_targ, hp["critic_hidden"], "critic_target")
         y = tf.stop_gradient(self.r + hp["gamma"] * (1.0 - self.term) * q_targ)       # Eq. (21)
         self.critic_loss = tf.reduce_mean(tf.square(q - y))                           # Eq. (20)
         self.actor_loss = -tf.reduce_mean(q_mu)                                       # Eq. (19)
+        if hp.get("preactivation_penalty", 0.0) > 0.0:   # not in the paper: see the module doc
+            self.actor_loss += hp["preactivation_penalty"] * tf.reduce_mean(tf.square(mu_pre))
         a_vars, c_vars = scope_vars("actor/"), scope_vars("critic/")
         at_vars, ct_vars = scope_vars("actor_target/"), scope_vars("critic_target/")
         c_opt = tf1.train.AdamOptimizer(hp["lr_critic"])
