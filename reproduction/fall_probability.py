@@ -271,7 +271,7 @@ def _plot(rows: list[dict], names: list[str], path: Path) -> None:
                     # At the band's mean momentum, nudged apart so the bars do not overlap.
                     mean = sum(r["impact_momentum"] for r in rs) / len(rs)
                     j = 2 * i + (key == "not_saved")
-                    xs.append(mean + 0.3 * (j - (2 * len(names) - 1) / 2))
+                    xs.append(mean + 0.06 * (j - (2 * len(names) - 1) / 2))
                     ps.append(k / len(rs))
                     los.append(max(0.0, k / len(rs) - a))  # rounding can make these -1e-17
                     his.append(max(0.0, b - k / len(rs)))
