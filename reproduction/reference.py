@@ -100,16 +100,12 @@ def biped_reference_scores(max_steps: int, address: str | None = None
     The dashed lines of Fig. 13: what doing nothing and what the classical controller score, so
     a reader can tell a learner that stays up from one that falls sooner than a locked waist.
     The episode is deterministic, so one each; not cached (two episodes take about a second, and
-    a cache would outlive a recalibration of the scene)."""
-    server = None
+    a cache would outlive a recalibration of the scene). With no ``address`` the env starts
+    (and stops) its own server."""
     try:
         from client.biped_controller import LockedWaist, ModelZmpController
         from client.envs.biped import BipedEnv
 
-        if address is None:
-            from client.server_process import SimServerProcess
-            server = SimServerProcess(scene="biped", dt=0.01)
-            address = server.address
         env = BipedEnv(address=address, max_episode_steps=max_steps)
         try:
             w_max = float(env.action_space.high[0])
@@ -127,9 +123,6 @@ def biped_reference_scores(max_steps: int, address: str | None = None
             env.close()
     except Exception as exc:  # noqa: BLE001 - any failure means "no line", never a failed figure
         return None, f"no classical reference lines: {type(exc).__name__}: {exc}"
-    finally:
-        if server is not None:
-            server.close()
     note = (f"reference lines (the training ball, {ball[0]:g} kg from {ball[1]:g}°, "
             f"{ball[2]:.1f} N·s; one deterministic episode each, {max_steps} steps max): "
             + ", ".join(f"{k} {v:.0f}" for k, v in scores.items()))

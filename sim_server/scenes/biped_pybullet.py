@@ -84,8 +84,7 @@ SOLVER_ITERATIONS = 50  # contact accuracy: the CoP check and the 2 % weight tes
 DEFAULT_PARAMETERS = {
     "ball_mass": 3.25,  # kg
     "release_angle_deg": 30.0,  # Fig. 3a
-    # rad/s (≈ 170°/s, a fast but plausible hip pitch rate). Calibration: with ±2 rad/s the best
-    # lean feedback found saves balls up to ≈ 4 kg only, with ±3 rad/s up to ≈ 6 kg (30° release).
+    # rad/s (≈ 170°/s, a fast but plausible hip pitch rate); calibration in biped_model.
     "waist_max_velocity": 3.0,
     "waist_max_torque": 500.0,  # N·m: never binding at |ω| ≤ 2 rad/s except at a step change
     # rad/s²: the servo slews its velocity reference at most this fast (module doc, Control).
