@@ -43,10 +43,14 @@ include reproduction/makefile.mk
 # `make figure-13` left (all seeds, pooled); DDPG="DIR ..." MBMPC="DIR ..." choose others.
 DDPG ?= $(wildcard results/runs/biped/ddpg/seed*)
 MBMPC ?= $(wildcard results/runs/biped/mbmpc/seed*)
+# SAC, an extension: the runs of `make figure-13-extended`, and those trained on random impacts
+# (`make ablation-sac`, variant random-impacts); SAC="DIR ..." SAC_IMPACTS="DIR ..." choose others.
+SAC ?= $(wildcard results/runs/biped/sac/seed*)
+SAC_IMPACTS ?= $(wildcard results/ablation/sac-biped/random-impacts/runs/biped/sac/seed*)
 .PHONY: fall-probability fall-probability-smoke
 # EXECUTOR=ray: each strategy and checkpoint one Ray task (RAY_ADDRESS, else a local instance).
 fall-probability: $(STAMP)
-	$(PY) -m reproduction.fall_probability --out results $(if $(DDPG),--ddpg $(DDPG)) $(if $(MBMPC),--mbmpc $(MBMPC)) $(if $(EXECUTOR),--executor $(EXECUTOR))
+	$(PY) -m reproduction.fall_probability --out results $(if $(DDPG),--ddpg $(DDPG)) $(if $(MBMPC),--mbmpc $(MBMPC)) $(if $(SAC),--sac $(SAC)) $(if $(SAC_IMPACTS),--sac-impacts $(SAC_IMPACTS)) $(if $(EXECUTOR),--executor $(EXECUTOR))
 fall-probability-smoke: $(STAMP)
 	$(PY) -m reproduction.fall_probability --smoke --out results/smoke
 
@@ -64,3 +68,13 @@ $(CROSSCHECK_STAMP): $(STAMP)
 .PHONY: crosscheck
 crosscheck: $(CROSSCHECK_STAMP)
 	$(PY) -m reproduction.crosscheck --scale '$(SCALE)' --out results $(CROSSCHECK_ARGS)
+
+# One change at a time (issue 14, docs/extensions.md): why DDPG collapses on the biped (Table 1,
+# then one value changed per variant, 3 seeds), and what SAC needs there (5 seeds). Writes
+# results/ablation-<study>.md; VARIANTS=a,b narrows; SCALE=smoke exercises the path.
+VARIANTS ?=
+.PHONY: ablation-ddpg ablation-sac
+ablation-ddpg: $(STAMP)
+	$(PY) -m reproduction.ablation ddpg-biped --scale '$(SCALE)' $(if $(VARIANTS),--variants $(VARIANTS)) $(if $(JOBS),--jobs $(JOBS))
+ablation-sac: $(STAMP)
+	$(PY) -m reproduction.ablation sac-biped --seeds 1,2,3,4,5 --scale '$(SCALE)' $(if $(VARIANTS),--variants $(VARIANTS)) $(if $(JOBS),--jobs $(JOBS))

@@ -16,6 +16,10 @@
    Caveat printed with the figure: if the short run never reached ``learn_start`` (DDPG learns only
    once its buffer holds that many transitions) its steps carry no gradient updates, so the
    projection is a lower bound on the time and the full run is the figure to trust.
+3. SAC biped training (an extension, issue 14): the same short run; SAC learns from its 100th
+   step, so every later step carries an update (twin 256×256 critics, batch 256). Projected to 80
+   full-length episodes (80 × 300 steps: a SAC that has learned stands the full 3 s), set beside
+   the paper's 0.17 h for DDPG.
 """
 from __future__ import annotations
 
@@ -76,16 +80,16 @@ def measure_env(rounds: int = 5, steps: int = 300) -> dict[str, tuple[float, flo
             for k, v in rates.items()}
 
 
-def _learn_start() -> int:
+def _learn_start(algo: str = "ddpg") -> int:
     from client.hparams import load
 
-    return int(load("biped", "ddpg").params["learn_start"])
+    return int(load("biped", algo).params["learn_start"])
 
 
-def train_run(episodes: int | None, seed: int = 0) -> dict[str, float]:
-    """Run ``client.train`` (DDPG, biped) and summarise its episodes.csv."""
+def train_run(episodes: int | None, seed: int = 0, algo: str = "ddpg") -> dict[str, float]:
+    """Run ``client.train`` (``algo``, biped) and summarise its episodes.csv."""
     with tempfile.TemporaryDirectory() as tmp:
-        cmd = [sys.executable, "-m", "client.train", "--algo", "ddpg", "--task", "biped",
+        cmd = [sys.executable, "-m", "client.train", "--algo", algo, "--task", "biped",
                "--seed", str(seed), "--out", tmp, "--no-progress"]
         if episodes is not None:
             cmd += ["--episodes", str(episodes)]
@@ -147,6 +151,15 @@ def main(argv: list[str] | None = None) -> None:
               f"process {full['process_s']:.1f} s")
         print(f"  measured: {_speedup_line(full['wall_s'] / 3600.0)}")
         print(f"  measured incl. process start-up: {_speedup_line(full['process_s'] / 3600.0)}")
+
+    print(f"\n== SAC biped training (extension), client.train, {args.episodes} episodes ==")
+    sac = train_run(args.episodes, algo="sac")
+    sac_h = PAPER_EPISODES * 300 * sac["wall_per_step"] / 3600.0
+    print(f"  {sac['episodes']} episodes, {sac['steps']} steps (updates from step "
+          f"{_learn_start('sac')}): {1.0 / sac['wall_per_step']:.0f} steps/s over the wire "
+          f"({sac['wall_per_step'] * 1e3:.2f} ms/step incl. one update per step)")
+    print(f"  projected {PAPER_EPISODES} × 300 steps: {sac_h * 3600:.0f} s; paper's DDPG "
+          f"{PAPER_HOURS} h / SAC here = {PAPER_HOURS / sac_h:.0f}×")
 
 
 if __name__ == "__main__":

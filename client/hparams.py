@@ -8,7 +8,8 @@
     run:                       # what the training loop reads (episodes, max_episode_steps)
       episodes: {value: 80, source: "Table 1 (running episodes)"}
 Every value must carry a `source`: `Table 1 ...`, `Section ...` / `Eq. ...` of the paper, or
-`assumption: <reason>`. The files are the only place the values live.
+`assumption: <reason>`; for the extensions beyond the paper (SAC) also `reference: <paper or
+library and where in it>`. The files are the only place the values live.
 `$DRL_HYPERPARAMS_DIR` overrides the directory (default: `hyperparams/` at the repo root).
 """
 from __future__ import annotations
@@ -49,6 +50,8 @@ def valid_source(source: Any) -> bool:
     s = source.strip()
     if s.startswith("assumption:"):
         return len(s[len("assumption:"):].strip()) > 0
+    if s.startswith("reference:"):     # another paper or library (the extensions, e.g. SAC)
+        return len(s[len("reference:"):].strip()) > 0
     return s.startswith(("Table 1", "Section", "Eq.", "Algorithm 1"))
 
 

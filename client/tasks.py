@@ -13,7 +13,7 @@ from typing import Any, Callable
 
 import gymnasium as gym
 
-from .algorithms import ALGORITHM_NAMES
+from .algorithms import EXTENSIONS, PAPER_ALGORITHMS
 from .envs import biped, cart_table
 
 
@@ -26,6 +26,7 @@ class TaskFamily:
     predicted_penalty: Callable[..., Any]
     bonus: float
     algorithms: tuple[str, ...]    # the algorithms the paper trains on it
+    extensions: tuple[str, ...] = EXTENSIONS   # ours beyond the paper (hyperparams/ has them too)
 
 
 @dataclass(frozen=True)
@@ -43,7 +44,7 @@ class Task:
 
 FAMILIES: dict[str, TaskFamily] = {
     "cart_table": TaskFamily("cart_table", "cart_table", cart_table.predicted_penalty,
-                             cart_table.REWARD_BONUS, ALGORITHM_NAMES),   # all six (Section 4.1)
+                             cart_table.REWARD_BONUS, PAPER_ALGORITHMS),  # all six (Section 4.1)
     "biped": TaskFamily("biped", "biped", biped.predicted_penalty, biped.SURVIVAL_BONUS,
                         ("ddpg", "mbmpc")),                               # Section 4.2
 }

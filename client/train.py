@@ -54,6 +54,9 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     p.add_argument("--engine", default="pybullet", choices=("pybullet", "reference"),
                    help="engine of the embedded server (ignored with --sim)")
     p.add_argument("--out", required=True, help="output directory")
+    p.add_argument("--hyperparams", default=None, metavar="DIR",
+                   help="hyperparameter directory (<DIR>/<family>/<algo>.yaml; default "
+                        "$DRL_HYPERPARAMS_DIR, else hyperparams/): ablations and other readings")
     p.add_argument("--resume", action="store_true", help="continue from the last checkpoint in --out")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--env-option", action="append", default=[], metavar="KEY=VALUE",
@@ -97,7 +100,7 @@ def main(argv: list[str] | None = None) -> int:
     out.mkdir(parents=True, exist_ok=True)
     json_path = out / rd.MANIFEST
 
-    hp = load_hparams(task.family.name, args.algo)
+    hp = load_hparams(task.family.name, args.algo, args.hyperparams)
     manifest_hp = hp.manifest()
     episodes = args.episodes if args.episodes is not None else int(hp.run["episodes"])
     max_steps = args.max_episode_steps if args.max_episode_steps is not None \

@@ -14,7 +14,7 @@ import sys
 import time
 from pathlib import Path
 
-from . import diff, figures, pipeline, reference, runs
+from . import diff, extensions, figures, pipeline, reference, runs
 
 TARGETS = {  # target -> (run group, figures drawn)
     "figure-9": ("cart-table", ["9"]),
@@ -23,11 +23,16 @@ TARGETS = {  # target -> (run group, figures drawn)
     "figures-cart-table": ("cart-table", ["9", "10", "11"]),
     "figure-13": ("biped", ["13"]),
     "figure-14": ("biped", ["14"]),
+    # extensions beyond the paper (issue 14): SAC beside DDPG (and MB-MPC), report but no diff
+    "figure-9-extended": ("cart-table-extended", ["9-extended"]),
+    "figure-13-extended": ("biped-extended", ["13-extended"]),
     "runs-cart-table": ("cart-table", []),
     "runs-biped": ("biped", []),
 }
 DRAW = {"9": figures.figure_9, "10": figures.figure_10, "11": figures.figure_11,
-        "13": figures.figure_13, "14": figures.figure_14}
+        "13": figures.figure_13, "14": figures.figure_14,
+        "9-extended": figures.figure_9, "13-extended": figures.figure_13}
+SCORE_FIGURES = {"9", "10", "13", "9-extended", "13-extended"}   # drawn with baseline lines
 
 
 def _csv(value: str | None, cast=str) -> list | None:
@@ -123,7 +128,7 @@ def main(argv: list[str] | None = None) -> int:
         header.append("**SCALE=smoke**: runs this short only exercise the pipeline; the verdicts "
                       "below follow the rules but say nothing about the paper. Use SCALE=paper.")
     baselines = None
-    if {"9", "10", "13"} & set(wanted):   # the score figures: lines, and the diff's vacuity check
+    if SCORE_FIGURES & set(wanted):   # the score figures: lines, and the diff's vacuity check
         baselines, note = reference.baseline_episodes(
             root, specs, sims[0] if sims else None, args.engine,
             progress=lambda m: print(m, flush=True))
@@ -140,10 +145,19 @@ def main(argv: list[str] | None = None) -> int:
                        reference.lines(baselines, "do-nothing"))
         elif fig == "13":
             png = draw(df, root, reference.lines(baselines, None, by="policy") or None, sb3)
+        elif fig == "9-extended":
+            png = draw(df, root, reference.lines(baselines, "classical"),
+                       reference.lines(baselines, "do-nothing"), name="figure-9-extended")
+        elif fig == "13-extended":
+            png = draw(df, root, reference.lines(baselines, None, by="policy") or None,
+                       name="figure-13-extended")
         else:
             png = draw(df, root)
-        md = diff.write_diff(fig, df, root, header,
-                             baselines=baselines if fig in ("9", "10", "13") else None)
+        if fig.endswith("-extended"):   # the paper claims nothing of SAC: a report, no diff
+            md = extensions.write_report(f"figure-{fig}", df, root, header, baselines)
+        else:
+            md = diff.write_diff(fig, df, root, header,
+                                 baselines=baselines if fig in ("9", "10", "13") else None)
         print(f"figure {fig}: {png} ({png.with_suffix('.csv').name}), diff {md}")
     return 0
 

@@ -133,6 +133,21 @@ def evaluate(policies: dict[str, list[tuple[str, Policy]]], impacts: list[tuple[
 
 
 CONTROLLERS = ("locked", "model_zmp", "zmp_feedback")
+# Learned strategies: name in the report -> the algorithm its run directories hold. The paper's
+# DDPG and MB-MPC; SAC, an extension, trained on the training ball, and on random impacts.
+LEARNED = {"ddpg": "ddpg", "mbmpc": "mbmpc", "sac": "sac", "sac_impacts": "sac"}
+
+
+def _learned(args: argparse.Namespace) -> list[tuple[str, list[str] | None]]:
+    """(strategy, its run directories or None) for every learned strategy, in LEARNED's order;
+    the paper's two are always listed (a missing one is reported as skipped), SAC's only when
+    asked for."""
+    out = []
+    for name in LEARNED:
+        directories = getattr(args, name)
+        if directories or name in ("ddpg", "mbmpc"):
+            out.append((name, directories))
+    return out
 
 
 def controller(name: str, w_max: float) -> Policy:
@@ -164,7 +179,7 @@ def evaluate_entry(name: str, checkpoint: str, run: bytes | None,
             unpack_run(run, where)
             text = io.StringIO()
             with contextlib.redirect_stderr(text):
-                policy = load_agent_policy(name, str(where), env)
+                policy = load_agent_policy(LEARNED[name], str(where), env)
             said = text.getvalue().replace(str(where), checkpoint).strip()
             if policy is None:
                 return None, said, 0.0
@@ -411,6 +426,11 @@ def main(argv: list[str] | None = None) -> int:
                     help="trained DDPG run directories (several: pooled, e.g. all seeds)")
     ap.add_argument("--mbmpc", metavar="DIR", nargs="+",
                     help="trained model-based MPC run directories (several: pooled)")
+    ap.add_argument("--sac", metavar="DIR", nargs="+",
+                    help="SAC run directories (an extension beyond the paper; pooled)")
+    ap.add_argument("--sac-impacts", metavar="DIR", nargs="+",
+                    help="SAC runs trained on impacts drawn over the sweep's range "
+                         "(env options ball_mass_range, release_angle_range; pooled)")
     ap.add_argument("--sim", metavar="tcp://HOST:PORT", help="a running sim server (default: start one)")
     ap.add_argument("--out", default="results", help="output directory (default: results)")
     ap.add_argument("--executor", default=os.environ.get("EXECUTOR") or "local",
@@ -429,17 +449,18 @@ def main(argv: list[str] | None = None) -> int:
             "model_zmp": [("", ModelZmpController(max_velocity=w_max))],
             "zmp_feedback": [("", ZmpFeedback(max_velocity=w_max))]}
         skipped = []
-        for algo, directories in (("ddpg", args.ddpg), ("mbmpc", args.mbmpc)):
+        for name, directories in _learned(args):
             if not directories:
-                print(f"fall-probability: skipping {algo}: no checkpoint given (--{algo} DIR)", file=sys.stderr)
-                skipped.append(algo)
+                print(f"fall-probability: skipping {name}: no checkpoint given "
+                      f"(--{name.replace('_', '-')} DIR)", file=sys.stderr)
+                skipped.append(name)
                 continue
             loaded = [(str(d), pol) for d in directories
-                      if (pol := load_agent_policy(algo, d, env)) is not None]
+                      if (pol := load_agent_policy(LEARNED[name], d, env)) is not None]
             if loaded:
-                policies[algo] = loaded
+                policies[name] = loaded
             else:
-                skipped.append(algo)
+                skipped.append(name)
         rows = evaluate(policies, sweep(args.smoke), env)
     finally:
         env.close()
@@ -457,11 +478,12 @@ def _main_ray(args: argparse.Namespace) -> int:
         return 2
     entries = [(name, "") for name in CONTROLLERS]
     skipped = []
-    for algo, directories in (("ddpg", args.ddpg), ("mbmpc", args.mbmpc)):
+    for name, directories in _learned(args):
         if not directories:
-            print(f"fall-probability: skipping {algo}: no checkpoint given (--{algo} DIR)", file=sys.stderr)
-            skipped.append(algo)
-        entries += [(algo, str(d)) for d in directories or []]
+            print(f"fall-probability: skipping {name}: no checkpoint given "
+                  f"(--{name.replace('_', '-')} DIR)", file=sys.stderr)
+            skipped.append(name)
+        entries += [(name, str(d)) for d in directories or []]
     try:
         rows, not_loaded = evaluate_on_ray(entries, sweep(args.smoke), args.jobs)
     except PipelineError as exc:

@@ -25,7 +25,8 @@ from .runs import ALGO_LABELS, TASK_LABELS
 
 TASK_COLORS = {"cart-table-1": "tab:blue", "cart-table-2": "tab:green"}
 ALGO_COLORS = {"pg": "tab:gray", "ac_mc": "tab:orange", "ac_td": "tab:brown",
-               "ppo": "tab:purple", "ddpg": "tab:red", "mbmpc": "tab:blue"}
+               "ppo": "tab:purple", "ddpg": "tab:red", "mbmpc": "tab:blue",
+               "sac": "tab:green"}   # an extension (issue 14): only in the extended figures
 STYLE = {"font.size": 9, "axes.titlesize": 9, "axes.labelsize": 9, "legend.fontsize": 8,
          "axes.spines.top": False, "axes.spines.right": False, "savefig.dpi": 150}
 
@@ -96,13 +97,18 @@ def _with_reference(table: pd.DataFrame, ref: dict | None, floor: dict | None = 
 
 
 def figure_9(df: pd.DataFrame, out_dir: Path, ref: dict[str, float] | None = None,
-             floor: dict[str, float] | None = None, others: pd.DataFrame | None = None) -> Path:
+             floor: dict[str, float] | None = None, others: pd.DataFrame | None = None,
+             name: str = "figure-9") -> Path:
     """One panel per algorithm; task 1 blue, task 2 green; thick mean, min-max band of 3 runs;
-    dashed: the LQR's score (``ref``), dotted: zero force's (``floor``), per task."""
+    dashed: the LQR's score (``ref``), dotted: zero force's (``floor``), per task.
+    ``name="figure-9-extended"``: the same for the runs of the extension group (DDPG and SAC)."""
     table = band_table(df, ["algorithm", "task"], ("running_score", "score"))
     algos = [a for a in ALGO_LABELS if a in set(df["algorithm"])]
+    cols = min(3, len(algos))
+    rows = (len(algos) + cols - 1) // cols
     with plt.rc_context(STYLE):
-        fig, axes = plt.subplots(2, 3, figsize=(9, 5.2), sharey=True, squeeze=False)
+        fig, axes = plt.subplots(rows, cols, figsize=(3 * cols, 2.6 * rows + (0.6 if rows == 1 else 0)),
+                                 sharey=True, squeeze=False)
         for ax, algo in zip(axes.flat, algos):
             for task, color in TASK_COLORS.items():
                 t = table[(table.algorithm == algo) & (table.task == task)]
@@ -127,9 +133,11 @@ def figure_9(df: pd.DataFrame, out_dir: Path, ref: dict[str, float] | None = Non
         if others is not None and len(others):
             handles.append(plt.Line2D([], [], color="0.45", lw=0.9))
             labels.append("Stable-Baselines3, same algorithm (grey)")
+        if name != "figure-9":
+            fig.suptitle("Extension beyond the paper: SAC beside the paper's DDPG")
         fig.legend(handles, labels, loc="lower center", ncol=4, frameon=False)
-        fig.tight_layout(rect=(0, 0.06, 1, 1))
-        return _save(fig, _with_reference(table, ref, floor), Path(out_dir), "figure-9")
+        fig.tight_layout(rect=(0, 0.06 * 2 / rows, 1, 1))
+        return _save(fig, _with_reference(table, ref, floor), Path(out_dir), name)
 
 
 def figure_10(df: pd.DataFrame, out_dir: Path, ref: dict[str, float] | None = None,
@@ -205,31 +213,36 @@ def figure_11(df: pd.DataFrame, out_dir: Path) -> Path:
 
 
 def figure_13(df: pd.DataFrame, out_dir: Path, ref: dict | None = None,
-              others: pd.DataFrame | None = None) -> Path:
+              others: pd.DataFrame | None = None, name: str = "figure-13") -> Path:
     """(a) per-episode score, (b) running score: min-max band over the 5 runs and their mean;
     dotted: the waist locked, dashed: the classical controller, scored on the same episodes
-    (``reference.baseline_episodes``)."""
+    (``reference.baseline_episodes``). ``name="figure-13-extended"``: every algorithm in ``df``
+    (the extension group: DDPG, MB-MPC and SAC)."""
     table = band_table(df, ["algorithm"], ("score", "running_score"))
     with plt.rc_context(STYLE):
         fig, axes = plt.subplots(1, 2, figsize=(9, 3.4), sharey=True)
         for ax, col, title in zip(axes, ("score", "running_score"),
                                   ("(a) Score of each episode", "(b) Running score")):
-            for algo in FAMILIES["biped"].algorithms:
+            algos = FAMILIES["biped"].algorithms if name == "figure-13" else \
+                [a for a in ALGO_LABELS if a in set(df["algorithm"])]
+            for algo in algos:
                 color = ALGO_COLORS[algo]
                 t = table[table.algorithm == algo]
                 if len(t):
                     _band(ax, t, col, color, ALGO_LABELS[algo])
-            for (name, score), style in zip((ref or {}).items(), ((0, (2, 2)), (0, (6, 3)))):
-                ax.axhline(score, color="0.35", ls=style, lw=1.2, label=name)
+            for (policy, score), style in zip((ref or {}).items(), ((0, (2, 2)), (0, (6, 3)))):
+                ax.axhline(score, color="0.35", ls=style, lw=1.2, label=policy)
             _crosscheck(ax, others, "biped", col=col, legend=True)
             ax.set_title(title)
             ax.set_xlabel("Episode")
         axes[0].set_ylabel("Score (5 runs: mean, min–max)")
         axes[1].legend(frameon=False)
+        if name != "figure-13":
+            fig.suptitle("Extension beyond the paper: SAC beside the paper's DDPG and MB-MPC")
         fig.tight_layout()
         table = table.assign(**{f"reference_{k.replace(' ', '_').replace('-', '_')}": v
                                 for k, v in (ref or {}).items()})
-        return _save(fig, table, Path(out_dir), "figure-13")
+        return _save(fig, table, Path(out_dir), name)
 
 
 def figure_14(df: pd.DataFrame, out_dir: Path) -> Path:

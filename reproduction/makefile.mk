@@ -4,6 +4,8 @@
 #                 [SEEDS=N]       (seeds 1..N instead of the paper's 3 or 5 runs)
 #                 [EXECUTOR=ray]  (one Ray task per run: on the cluster at RAY_ADDRESS=host:port,
 #                                  else on a local Ray instance; needs pip install -e '.[ray]')
+#   make figure-9-extended / figure-13-extended: SAC (an extension, not in the paper) beside
+#                 DDPG (and MB-MPC on the biped); a report results/figure-*-extended.md, no diff
 # Finished runs under results/runs/ (results/smoke/runs/ for SCALE=smoke) are reused and
 # cut-off ones resumed, so an interrupted target is simply run again.
 SCALE ?= paper
@@ -13,7 +15,8 @@ SIM_KEYS ?=
 SEEDS ?=
 EXECUTOR ?=
 RAY_ADDRESS ?=
-REPRO_FIGURES := figure-9 figure-10 figure-11 figures-cart-table figure-13 figure-14
+REPRO_FIGURES := figure-9 figure-10 figure-11 figures-cart-table figure-13 figure-14 \
+                 figure-9-extended figure-13-extended
 
 .PHONY: $(REPRO_FIGURES)
 

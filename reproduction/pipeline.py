@@ -73,8 +73,11 @@ def plan(root: Path, run_specs: list[RunSpec]
 
 
 def _params_changed(meta: dict, spec: RunSpec) -> bool:
+    from client.train import env_options
+    if (meta.get("env_options") or {}) != env_options(list(spec.env_options)):
+        return True
     recorded = recorded_params(meta)
-    now = param_values(spec.task, spec.algo)
+    now = param_values(spec.task, spec.algo, spec.hyperparams)
     if recorded is None or now is None:  # nothing to compare with: trust the run
         return False
     # Through JSON both ways, so 1e-3 from YAML and 0.001 from run.json compare equal.
@@ -92,6 +95,10 @@ def train_command(spec: RunSpec, out: Path, sim: str | None, resume: bool,
             cmd += ["--sim-keys", str(sim.keys)]
     if engine:
         cmd += ["--engine", engine]
+    if spec.hyperparams:
+        cmd += ["--hyperparams", str(spec.hyperparams)]
+    for option in spec.env_options:
+        cmd += ["--env-option", option]
     if resume:
         cmd.append("--resume")
     return cmd

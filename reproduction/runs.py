@@ -22,7 +22,12 @@ RESULTS = REPO / "results"
 
 # Run groups: a task family's tasks × the algorithms the paper trains on it × seeds. Paper
 # protocol: three runs per algorithm and task (Sec. 4.1), five on the biped (Sec. 4.2).
-GROUPS = {"cart-table": ("cart_table", (1, 2, 3)), "biped": ("biped", (1, 2, 3, 4, 5))}
+GROUPS = {"cart-table": ("cart_table", (1, 2, 3)), "biped": ("biped", (1, 2, 3, 4, 5)),
+          # extensions beyond the paper (issue 14): SAC beside the paper's algorithms it is
+          # compared with, the same seeds; their figures are labelled extensions, with no diff
+          "cart-table-extended": ("cart_table", (1, 2, 3)),
+          "biped-extended": ("biped", (1, 2, 3, 4, 5))}
+EXTENDED_ALGOS = {"cart-table-extended": ("ddpg", "sac"), "biped-extended": ("ddpg", "mbmpc", "sac")}
 
 # Smoke scale exists only to exercise every code path in CI: 36 cart-table runs must fit in
 # under 3 minutes on 2 cores, where TF start-up (~4 s per process) dominates. Three episodes
@@ -39,7 +44,7 @@ def group_tasks(group: str) -> tuple[str, ...]:
 
 
 def group_algos(group: str) -> tuple[str, ...]:
-    return FAMILIES[GROUPS[group][0]].algorithms
+    return EXTENDED_ALGOS.get(group) or FAMILIES[GROUPS[group][0]].algorithms
 
 
 @dataclass(frozen=True)
@@ -49,6 +54,8 @@ class RunSpec:
     seed: int
     episodes: int
     max_steps: int
+    hyperparams: str | None = None   # a hyperparameter directory other than hyperparams/ (ablations)
+    env_options: tuple[str, ...] = ()   # client.train --env-option KEY=VALUE, e.g. "zmp_unit=\"cm\""
 
     @property
     def name(self) -> str:
@@ -77,9 +84,9 @@ def run_dir(root: Path, task: str, algo: str, seed: int) -> Path:
     return Path(root) / "runs" / task / algo / f"seed{seed}"
 
 
-def paper_scale(task: str, algo: str) -> tuple[int, int]:
+def paper_scale(task: str, algo: str, directory: str | None = None) -> tuple[int, int]:
     """(episodes, max_episode_steps) from the hyperparameter file's `run` block."""
-    hp = hparams.load(TASKS[task].family.name, algo)
+    hp = hparams.load(TASKS[task].family.name, algo, directory)
     return int(hp.run["episodes"]), int(hp.run["max_episode_steps"])
 
 
@@ -90,10 +97,10 @@ def scale_sources(task: str, algo: str) -> str:
                      for key in ("episodes", "max_episode_steps"))
 
 
-def param_values(task: str, algo: str) -> dict | None:
+def param_values(task: str, algo: str, directory: str | None = None) -> dict | None:
     """The agent's hyperparameter values as the file says now, or None without a file."""
     try:
-        return hparams.load(TASKS[task].family.name, algo).params
+        return hparams.load(TASKS[task].family.name, algo, directory).params
     except FileNotFoundError:
         return None
 

@@ -123,6 +123,34 @@ def test_ddpg_preactivation_penalty_is_added_only_when_asked():
         ag.close()
 
 
+def test_ddpg_critic_l2_and_target_smoothing_only_when_asked():
+    """The ablation's two repairs (off in every shipped file): the critic's loss gains
+    c·Σ‖W‖² over its weight matrices; the target action is mu'(s') + the fed noise, clipped."""
+    from client.algorithms.ddpg import DDPG
+    base = dict(load("biped", "ddpg").params, obs_scale=[1.0] * 4)
+    assert "critic_l2" not in base and "target_smoothing" not in base
+    rng = np.random.default_rng(1)
+    s, s2 = rng.normal(size=(8, 4)).astype(np.float32), rng.normal(size=(8, 4)).astype(np.float32)
+    a = rng.uniform(-1, 1, size=(8, 1)).astype(np.float32)
+    feed_of = lambda ag: {ag.s: s, ag.a: a, ag.r: np.ones(8, np.float32), ag.s2: s2,
+                          ag.term: np.zeros(8, np.float32)}
+    plain = DDPG(4, 1, [-3.0], [3.0], base, seed=1)
+    l0 = plain.sess.run(plain.critic_loss, feed_of(plain))
+    w = plain.sess.run([v for v in plain.src_vars if v.name.startswith("critic/") and v.name.endswith("/w:0")])
+    plain.close()
+    decayed = DDPG(4, 1, [-3.0], [3.0], dict(base, critic_l2=0.01), seed=1)
+    np.testing.assert_allclose(decayed.sess.run(decayed.critic_loss, feed_of(decayed)),
+                               l0 + 0.01 * sum(np.sum(x ** 2) for x in w), rtol=1e-5)
+    decayed.close()
+    smooth = DDPG(4, 1, [-3.0], [3.0], dict(base, target_smoothing=0.2), seed=1)
+    feed = feed_of(smooth)
+    zero = smooth.sess.run(smooth.critic_loss, {**feed, smooth.targ_noise: np.zeros((8, 1))})
+    np.testing.assert_allclose(zero, l0, rtol=1e-5)          # same seed, same nets: noise 0 = plain
+    moved = smooth.sess.run(smooth.critic_loss, {**feed, smooth.targ_noise: np.full((8, 1), 0.4)})
+    assert moved != zero
+    smooth.close()
+
+
 def _mbmpc(obs_dim=2, act_dim=1, **kw):
     from client.algorithms.mbmpc import MBMPC
     hp = {"lr": 1e-2, "batch_size": 64, "buffer_size": 5000, "n_candidates": 6, "horizon": 3,
@@ -268,4 +296,83 @@ def test_folded_planning_graph_equals_step_by_step_model():
         alive = alive * (np.abs(th) <= np.deg2rad(15.0))
         expected += alive / (th ** 2 + 1.0)
     np.testing.assert_allclose(returns, expected, rtol=1e-4, atol=1e-5)
+    ag.close()
+
+
+SAC_TINY = {"actor_hidden": [4], "critic_hidden": [5], "lr_actor": 1e-3, "lr_critic": 1e-3,
+            "lr_alpha": 1e-2, "gamma": 0.9, "tau": 0.1, "batch_size": 3, "buffer_size": 10,
+            "alpha_init": 0.5, "target_entropy": "auto", "learn_start": 3, "reward_scale": 1.0,
+            "obs_scale": [1.0, 1.0]}
+
+
+def _np_mlp(params, x):
+    for i in range(0, len(params), 2):
+        x = x @ params[i] + params[i + 1]
+        if i < len(params) - 2:
+            x = np.maximum(x, 0.0)
+    return x
+
+
+def test_sac_update_matches_a_hand_computed_step():
+    """SAC's losses, the tanh-squashed log-likelihood and the temperature step, recomputed in
+    numpy from the agent's own weights on a 3-transition batch (sac.py's equations)."""
+    from client.algorithms.sac import SAC
+    ag = SAC(2, 1, [-2.0], [2.0], SAC_TINY, seed=5)
+    rng = np.random.default_rng(0)
+    s, s2 = rng.normal(size=(3, 2)).astype(np.float32), rng.normal(size=(3, 2)).astype(np.float32)
+    a = rng.uniform(-1, 1, size=(3, 1)).astype(np.float32)
+    r, term = np.array([1.0, -0.5, 2.0], np.float32), np.array([0.0, 1.0, 0.0], np.float32)
+    feed = ag.feed((s, a, r, s2, term))
+    eps, eps2 = feed[ag.eps], feed[ag.eps2]
+    w = {v.name: x for v, x in zip(ag._vars, ag.sess.run(ag._vars))}
+
+    def net(scope, x):
+        names = sorted(n for n in w if n.startswith(scope + "/") and "Adam" not in n)
+        # creation order: l0/w, l0/b, ..., out/w, out/b
+        keys = [n for layer in ("l0", "out") for n in (f"{scope}/{layer}/w:0", f"{scope}/{layer}/b:0")]
+        assert set(keys) <= set(names)
+        return _np_mlp([w[k] for k in keys], x)
+
+    def policy(x, e):
+        out = net("actor/net", x)
+        mean, log_std = out[:, :1], np.clip(out[:, 1:], -20, 2)
+        u = mean + np.exp(log_std) * e
+        logp = (-0.5 * e ** 2 - log_std - 0.5 * np.log(2 * np.pi)).sum(1) \
+            - np.log(1 - np.tanh(u) ** 2).sum(1)                     # the tanh Jacobian, directly
+        return np.tanh(u), logp
+
+    alpha = 0.5
+    q = lambda scope, x, act: net(f"{scope}/q", np.concatenate([x, act], 1))[:, 0]
+    a_next, logp_next = policy(s2, eps2)
+    y = r + 0.9 * (1 - term) * (np.minimum(q("critic1_target", s2, a_next),
+                                           q("critic2_target", s2, a_next)) - alpha * logp_next)
+    critic = 0.5 * np.mean((q("critic1", s, a) - y) ** 2) + 0.5 * np.mean((q("critic2", s, a) - y) ** 2)
+    a_new, logp = policy(s, eps)
+    actor = np.mean(alpha * logp - np.minimum(q("critic1", s, a_new), q("critic2", s, a_new)))
+    temp = -np.mean(np.log(alpha) * (logp - 1.0))                   # H_target = -dim(A) = -1
+    got = ag.sess.run([ag.y, ag.critic_loss, ag.actor_loss, ag.alpha_loss, ag.logp], feed)
+    for g, want in zip(got, [y, critic, actor, temp, logp]):
+        np.testing.assert_allclose(g, want, rtol=2e-4, atol=2e-5)
+
+    ag.sess.run(ag.new_actor, feed)
+    after = {v.name: x for v, x in zip(ag._vars, ag.sess.run(ag._vars))}
+    # Adam's first step moves log alpha by lr against the gradient's sign; d J / d log alpha =
+    # -mean(log pi + H_target): a policy less random than the target (log pi > 1) lowers alpha
+    step = -1e-2 * np.sign(-np.mean(logp - 1.0))
+    np.testing.assert_allclose(after["log_alpha:0"], np.log(0.5) + step, rtol=1e-5)
+    # targets: theta' <- (1 - tau) theta' + tau theta (critics after their own update)
+    for k in ("critic1/q/l0/w:0", "critic2/q/out/b:0"):
+        tk = k.replace("critic1/", "critic1_target/").replace("critic2/", "critic2_target/")
+        np.testing.assert_allclose(after[tk], 0.9 * w[tk] + 0.1 * after[k], rtol=1e-5, atol=1e-7)
+    ag.close()
+
+
+def test_sac_deterministic_action_is_the_squashed_mean_within_bounds():
+    from client.algorithms.sac import SAC
+    ag = SAC(2, 1, [-3.0], [3.0], SAC_TINY, seed=2)
+    obs = np.array([0.3, -0.7], np.float32)
+    out = _np_mlp(ag.actor_params, obs[None])[0]
+    np.testing.assert_allclose(ag.act(obs, explore=False), 3.0 * np.tanh(out[0]), rtol=1e-5)
+    samples = np.array([ag.act(obs) for _ in range(200)])
+    assert np.all(np.abs(samples) <= 3.0) and samples.std() > 0.1       # it explores, in bounds
     ag.close()

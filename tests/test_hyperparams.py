@@ -10,7 +10,8 @@ import yaml
 from client.hparams import DEFAULT_DIR, HyperparamError, load, load_file, valid_source
 from client.tasks import FAMILIES
 
-FILES = [(family.name, a) for family in FAMILIES.values() for a in family.algorithms]
+FILES = [(family.name, a) for family in FAMILIES.values()
+         for a in family.algorithms + family.extensions]
 
 TABLE_1 = {   # Table 1 of the paper, as printed
     "ddpg": {"lr_actor": 1e-3, "lr_critic": 1e-3, "gamma": 0.9, "tau": 0.01, "batch_size": 8,
@@ -68,3 +69,13 @@ def test_unsourced_value_is_rejected(tmp_path: Path):
     with pytest.raises(HyperparamError):
         load_file(bad)
     assert not valid_source("my guess") and valid_source("Section 4.2: 3 s")
+
+
+def test_only_extensions_cite_other_references():
+    """`reference:` sources (another paper or library) are for the extensions (SAC); the paper's
+    six say Table 1 / Section / Eq. or state an assumption."""
+    for family in FAMILIES.values():
+        for algo in family.algorithms + family.extensions:
+            hp = load(family.name, algo)
+            cites = [k for k, src in hp.sources.items() if src.startswith("reference:")]
+            assert bool(cites) == (algo in family.extensions), (family.name, algo, cites)

@@ -97,7 +97,7 @@ def test_csv_columns_and_running_score(server, tmp_path):
     assert walls == sorted(walls) and walls[0] > 0
 
 
-@pytest.mark.parametrize("algo", ["ddpg", "ppo"])
+@pytest.mark.parametrize("algo", ["ddpg", "ppo", "sac"])
 def test_seeded_runs_reproduce(server, tmp_path, algo):
     a, b = tmp_path / "a", tmp_path / "b"
     assert run_train(server.address, a, algo, 8, seed=7, steps=150) == 0
@@ -105,6 +105,24 @@ def test_seeded_runs_reproduce(server, tmp_path, algo):
     sa = [r["score"] for r in read_csv(a / "episodes.csv")]
     sb = [r["score"] for r in read_csv(b / "episodes.csv")]
     assert sa == sb
+
+
+def test_sac_stopped_and_resumed_equals_uninterrupted(server, tmp_path):
+    """SAC (the extension) trains over the wire and continues bit for bit from its checkpoint:
+    replay buffer, temperature, Adam slots, targets and the RNG that draws its noise."""
+    whole, parts = tmp_path / "whole", tmp_path / "parts"
+    assert run_train(server.address, whole, "sac", 6, seed=4, steps=60) == 0
+    assert run_train(server.address, parts, "sac", 3, seed=4, steps=60) == 0
+    assert run_train(server.address, parts, "sac", 6, seed=4, steps=60, extra=("--resume",)) == 0
+    rows = read_csv(parts / "episodes.csv")
+    assert [int(r["episode"]) for r in rows] == list(range(1, 7))
+    assert [r["score"] for r in rows] == [r["score"] for r in read_csv(whole / "episodes.csv")]
+    assert sum(int(r["steps"]) for r in rows) > SAC_LEARN_START   # updates happened on both sides
+    run = json.loads((parts / "run.json").read_text())
+    assert run["hyperparameters"]["params"]["alpha_init"]["source"].startswith("reference:")
+
+
+SAC_LEARN_START = 100   # hyperparams/cart_table/sac.yaml
 
 
 def _train_cmd(out: Path, episodes: int, extra: list[str]) -> list[str]:

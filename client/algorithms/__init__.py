@@ -1,4 +1,5 @@
-"""The paper's six DRL algorithms (Section 3.2), one module each, all of the same shape.
+"""The paper's six DRL algorithms (Section 3.2), one module each, all of the same shape, and the
+extensions beyond the paper (SAC), of the same shape, labelled as such wherever they appear.
 
 `ALGORITHMS[name]` is the agent class; `make_agent(name, ...)` imports it. Every agent:
 `__init__(obs_dim, act_dim, act_low, act_high, hp, seed)`, `act(obs, explore=True)`,
@@ -13,9 +14,12 @@ import importlib
 # The one list of algorithms: name -> (module, class, label in figures and reports).
 _TABLE = {"pg": ("pg", "PG", "PG"), "ac_mc": ("ac_mc", "ACMC", "MC-based AC"),
           "ac_td": ("ac_td", "ACTD", "TD-based AC"), "ppo": ("ppo", "PPO", "PPO"),
-          "ddpg": ("ddpg", "DDPG", "DDPG"), "mbmpc": ("mbmpc", "MBMPC", "Model-based MPC")}
+          "ddpg": ("ddpg", "DDPG", "DDPG"), "mbmpc": ("mbmpc", "MBMPC", "Model-based MPC"),
+          "sac": ("sac", "SAC", "SAC (extension)")}
 _MODULES = {name: (module, cls) for name, (module, cls, _) in _TABLE.items()}
-ALGORITHM_NAMES = tuple(_TABLE)
+ALGORITHM_NAMES = tuple(_TABLE)               # everything `client.train --algo` accepts
+EXTENSIONS = ("sac",)                         # not in the paper: never in its figures
+PAPER_ALGORITHMS = tuple(a for a in ALGORITHM_NAMES if a not in EXTENSIONS)
 ALGORITHM_LABELS = {name: label for name, (_, _, label) in _TABLE.items()}
 
 

@@ -19,6 +19,13 @@ loss, where pre is what the output tanh squashes. Once |pre| is large, tanh's sl
 where the critic prefers the other end of the range; the penalty keeps pre where tanh still has
 a slope. An extension beyond the paper, off in every shipped hyperparameter file.
 
+Two more repairs from the literature, both off (0) in every shipped file, for the ablation of
+why DDPG collapses on the biped (`python -m reproduction.ablation`):
+`critic_l2`: L2 weight decay c·Σ‖W‖² on the critic's weights (Lillicrap et al. 2016 use 1e-2);
+`target_smoothing`: TD3's target policy smoothing (Fujimoto et al. 2018): the target action
+mu'(s') + clip(N(0, sigma²), ±2 sigma), sigma = the value, in [-1, 1] action units; the noise is
+drawn from the agent's numpy Generator and fed, like every random draw here.
+
 `overlap_update` (throughput, over the wire): the update for step t runs in a worker thread
 while the server simulates step t+1 (Session.run and the ZeroMQ wait both release the GIL), so a
 step costs max(update, round trip) instead of their sum. The actor acting at step t+1 is then
@@ -65,6 +72,10 @@ class DDPG(TFAgent):
         self.q_mu = q_mu = _critic(self.s, mu, hp["critic_hidden"], "critic", reuse=True)
         self.mu_pre = mu_pre
         mu_targ, _ = _actor(self.s2, hp["actor_hidden"], ad, "actor_target")
+        self.smoothing = float(hp.get("target_smoothing", 0.0))
+        if self.smoothing > 0.0:   # not in the paper: TD3's target policy smoothing (module doc)
+            self.targ_noise = tf1.placeholder(tf.float32, [None, ad], "target_noise")
+            mu_targ = tf.clip_by_value(mu_targ + self.targ_noise, -1.0, 1.0)
         q_targ = _critic(self.s2, mu_targ, hp["critic_hidden"], "critic_target")
         y = tf.stop_gradient(self.r + hp["gamma"] * (1.0 - self.term) * q_targ)       # Eq. (21)
         self.critic_loss = tf.reduce_mean(tf.square(q - y))                           # Eq. (20)
@@ -72,6 +83,9 @@ class DDPG(TFAgent):
         if hp.get("preactivation_penalty", 0.0) > 0.0:   # not in the paper: see the module doc
             self.actor_loss += hp["preactivation_penalty"] * tf.reduce_mean(tf.square(mu_pre))
         a_vars, c_vars = scope_vars("actor/"), scope_vars("critic/")
+        if hp.get("critic_l2", 0.0) > 0.0:   # not in the paper: Lillicrap et al.'s weight decay
+            self.critic_loss += hp["critic_l2"] * tf.add_n(
+                [tf.reduce_sum(tf.square(v)) for v in c_vars if v.name.endswith("/w:0")])
         at_vars, ct_vars = scope_vars("actor_target/"), scope_vars("critic_target/")
         c_opt = tf1.train.AdamOptimizer(hp["lr_critic"])
         a_opt = tf1.train.AdamOptimizer(hp["lr_actor"])
@@ -122,6 +136,9 @@ class DDPG(TFAgent):
         self._join()
         s, a, r, s2, term = self.buf.sample(self.rng, self.hp["batch_size"])
         feed = {self.s: s, self.a: a, self.r: r, self.s2: s2, self.term: term}
+        if self.smoothing > 0.0:
+            noise = self.smoothing * self.rng.standard_normal((len(r), self.act_dim))
+            feed[self.targ_noise] = np.clip(noise, -2 * self.smoothing, 2 * self.smoothing)
         fetch = self.critic_only if self.learn_steps < self.hp["actor_warmup"] else self.new_actor
         self.sigma *= self.hp["noise_decay"]
         self.learn_steps += 1

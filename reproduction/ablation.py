@@ -1,0 +1,255 @@
+"""One change at a time: why does an algorithm fail (or work) on a task? (issue 14, item 3)
+
+    python -m reproduction.ablation ddpg-biped            # make ablation-ddpg (paper scale, 3 seeds)
+    python -m reproduction.ablation sac-biped --seeds 1,2,3,4,5
+    python -m reproduction.ablation ddpg-biped --scale smoke --variants table1,gamma-0.99
+
+A study starts from one hyperparameter file (the paper's values for DDPG: Table 1) and changes
+one value per variant (or a named pair) toward what works elsewhere. Every variant is a copy of
+the file with the change and its reason written into the value's `source`, in its own directory
+`<root>/ablation/<study>/<variant>/hyperparams/`, trained by the same pipeline as the figures
+(`client.train --hyperparams DIR`; runs reused, resumed, set aside when stale), then judged two
+ways:
+- in training: how many of each run's last 20 episodes ran the full episode (3 s on the biped);
+  a run *stays up* when at least 18 do;
+- the saturation diagnosis: the final policy acting deterministically on the training ball
+  (one episode): how long it stands and the fraction of steps its action sits within 5 % of a
+  bound (DDPG's collapse pins the waist at ±3 rad/s, docs/results.md).
+Writes `<root>/ablation-<study>.md` and `.csv`. A variant that names a value the file cannot
+take fails before any run starts.
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import yaml
+
+from client import hparams
+from client.rollout import episode_seed, run_episode
+from client.run_dir import load_agent
+from client.tasks import TASKS
+
+from . import extensions, pipeline, runs, stats
+
+# Values an agent reads that its shipped file may leave out (off by default in the code).
+OPTIONAL = {"ddpg": {"critic_l2", "target_smoothing", "preactivation_penalty"}, "sac": set()}
+SATURATED = 0.95     # |a| within 5 % of the bound counts as pinned there
+PROBE_EPISODE = 10_000   # the probe's reset seed: episode_seed(run seed, this), unseen in training
+
+
+@dataclass(frozen=True)
+class Variant:
+    name: str
+    change: dict            # parameter -> value; {} = the file as shipped
+    why: str
+    env: tuple[str, ...] = ()   # env options of the runs (client.train --env-option KEY=VALUE)
+
+
+@dataclass(frozen=True)
+class Study:
+    task: str
+    algo: str
+    seeds: tuple[int, ...]
+    variants: tuple[Variant, ...] = field(default_factory=tuple)
+
+
+STUDIES = {
+    # DDPG from Table 1, one change at a time toward what works for TD3/SAC/SB3 (issue 14).
+    "ddpg-biped": Study("biped", "ddpg", (1, 2, 3), (
+        Variant("table1", {}, "Table 1 as printed (the baseline)"),
+        Variant("gamma-0.99", {"gamma": 0.99},
+                "a 1 s look-ahead (falls are decided 50-150 steps after the action); TD3/SAC/SB3 use 0.99"),
+        Variant("batch-256", {"batch_size": 256}, "Table 1's batch of 8 is a noisy gradient; SAC/TD3 use 256"),
+        Variant("noise-0.1", {"noise_sigma": 0.1},
+                "behaviour noise of 0.1 action units, TD3's and SB3's example, instead of 1.0"),
+        Variant("learn-start-100", {"learn_start": 100},
+                "learn from the 100th transition (SB3) instead of once the 5000-transition buffer is full"),
+        Variant("critic-l2", {"critic_l2": 0.01}, "critic weight decay 1e-2, as Lillicrap et al. 2016"),
+        Variant("target-smoothing", {"target_smoothing": 0.2},
+                "TD3's target policy smoothing, sigma 0.2 clipped at 0.4 (Fujimoto et al. 2018)"),
+        Variant("saturation-penalty", {"preactivation_penalty": 1.0},
+                "a penalty on the actor's pre-activation (keeps tanh off its flat ends; docs/results.md)"),
+        Variant("gamma-0.99+batch-256", {"gamma": 0.99, "batch_size": 256},
+                "the two changes that bring DDPG closest to SAC's defaults"),
+    )),
+    # SAC's defaults against the changes tried for reliability on the biped.
+    "sac-biped": Study("biped", "sac", (1, 2, 3), (
+        Variant("defaults", {}, "hyperparams/biped/sac.yaml as shipped"),
+        Variant("raw-obs", {"obs_scale": [1.0, 1.0, 1.0, 1.0]},
+                "no observation scaling, as Stable-Baselines3 ran it"),
+        Variant("reward-0.1", {"reward_scale": 0.1}, "rewards /10: Q of O(100) against an entropy term of O(1)"),
+        Variant("gamma-0.95", {"gamma": 0.95}, "a 0.2 s horizon: less bootstrapped value to overestimate"),
+        Variant("target-entropy-0", {"target_entropy": 0.0}, "a wider policy: more exploration"),
+        Variant("alpha-0.1", {"alpha_init": 0.1}, "start with a tenth of the entropy weight"),
+        # trained on impacts drawn uniformly over the fall-probability sweep's range (its grid
+        # points themselves are almost surely never drawn: the sweep stays unseen)
+        Variant("random-impacts", {}, "the ball's mass and release angle drawn per episode",
+                ("ball_mass_range=[3.2, 4.7]", "release_angle_range=[0.0, 30.0]")),
+    )),
+}
+
+
+def variant_dir(root: Path, study: str, variant: Variant) -> Path:
+    return Path(root) / "ablation" / study / variant.name
+
+
+def write_hyperparams(root: Path, study_name: str, variant: Variant) -> Path:
+    """The variant's hyperparameter directory: the shipped file with the change, sourced."""
+    study = STUDIES[study_name]
+    family = TASKS[study.task].family.name
+    src = hparams.hyperparams_dir() / family / f"{study.algo}.yaml"
+    doc = yaml.safe_load(src.read_text())
+    for key, value in variant.change.items():
+        if key not in doc["params"] and key not in OPTIONAL.get(study.algo, set()):
+            allowed = sorted(set(doc["params"]) | OPTIONAL.get(study.algo, set()))
+            raise ValueError(f"ablation {study_name}/{variant.name}: {study.algo} has no value "
+                             f"{key!r}; it takes {', '.join(allowed)}")
+        doc["params"][key] = {"value": value,
+                              "source": f"assumption: ablation {study_name}/{variant.name}: {variant.why}"}
+    out = variant_dir(root, study_name, variant) / "hyperparams" / family
+    out.mkdir(parents=True, exist_ok=True)
+    (out / f"{study.algo}.yaml").write_text(yaml.safe_dump(doc, sort_keys=False))
+    hparams.load(family, study.algo, out.parent)          # valid, or fail before any run
+    return out.parent
+
+
+def variant_specs(root: Path, study_name: str, variant: Variant, scale: str,
+                  seeds: tuple[int, ...]) -> list[runs.RunSpec]:
+    study = STUDIES[study_name]
+    hp_dir = str(write_hyperparams(root, study_name, variant))
+    if scale == "smoke":
+        episodes, steps = runs.SMOKE_EPISODES, runs.SMOKE_MAX_STEPS
+    else:
+        episodes, steps = runs.paper_scale(study.task, study.algo, hp_dir)
+    return [runs.RunSpec(study.task, study.algo, s, episodes, steps, hp_dir, variant.env) for s in seeds]
+
+
+def probe(env, run_directory: Path, seed: int) -> dict:
+    """The final policy, deterministic, one episode: steps stood and time at a bound."""
+    agent = load_agent(run_directory, env)
+    try:
+        actions: list[np.ndarray] = []
+
+        def policy(obs, info):
+            a = agent.act(obs, explore=False)
+            actions.append(np.asarray(a, float))
+            return a
+
+        ep = run_episode(env, policy, seed=episode_seed(seed, PROBE_EPISODE))
+        a = np.abs(np.array(actions)) / np.maximum(np.abs(env.action_space.high), 1e-9)
+        return {"probe_steps": ep.steps, "probe_saturated": float(np.mean(a >= SATURATED)),
+                "probe_mean_action": float(np.mean(np.array(actions)))}
+    finally:
+        agent.close()
+
+
+def evaluate(root: Path, study_name: str, variants: list[Variant], scale: str,
+             seeds: tuple[int, ...], sim: str | None = None) -> pd.DataFrame:
+    study = STUDIES[study_name]
+    env = TASKS[study.task].make_env(sim=sim)
+    rows = []
+    try:
+        for v in variants:
+            vroot = runs.scale_root(scale, variant_dir(root, study_name, v))
+            specs = variant_specs(root, study_name, v, scale, seeds)
+            df = runs.load_episodes(vroot, specs)
+            for r in extensions.run_rows(df).to_dict("records"):
+                r.update(variant=v.name, change=_change_text(v))
+                r.update(probe(env, runs.run_dir(vroot, r["task"], r["algorithm"], r["seed"]),
+                               r["seed"]))
+                rows.append(r)
+    finally:
+        env.close()
+    return pd.DataFrame(rows)
+
+
+def _change_text(v: Variant) -> str:
+    return ", ".join([f"{k} = {val}" for k, val in v.change.items()]
+                     + [f"env {option}" for option in v.env]) or "none"
+
+
+def report(study_name: str, table: pd.DataFrame, out: Path, header: list[str]) -> Path:
+    study = STUDIES[study_name]
+    md = [f"# Ablation {study_name}: {study.algo} on {study.task}, one change at a time", ""]
+    md += [f"- {h}" for h in header]
+    md += ["", f"Final score: mean of a run's last {extensions.LAST_FINAL} episodes, IQM over runs "
+           f"[95 % bootstrap CI]. Stays up: ≥ {extensions.STAND_MIN} of the last "
+           f"{extensions.LAST_STAND} episodes ran the full length. Probe: the final policy without "
+           f"exploration on the training ball, one episode: steps stood, and the fraction of its "
+           f"steps with the action within {100 * (1 - SATURATED):.0f} % of a bound (saturated).", "",
+           "| variant | change | runs that stay up | final score | full-length of last 20, per run "
+           "| probe: steps, per run | probe: saturated, per run |", "|---|---|---|---|---|---|---|"]
+    for name, t in table.groupby("variant", sort=False):
+        t = t.sort_values("seed")
+        s = stats.summarize(t["final_score"].to_numpy())
+        md.append(f"| {name} | {t['change'].iloc[0]} | {int(t['stays_up'].sum())} of {len(t)} | "
+                  f"{s.format()} | {', '.join(map(str, t['full_length_last']))} | "
+                  f"{', '.join(str(int(x)) for x in t['probe_steps'])} | "
+                  f"{', '.join(f'{x:.2f}' for x in t['probe_saturated'])} |")
+    out.mkdir(parents=True, exist_ok=True)
+    path = out / f"ablation-{study_name}.md"
+    path.write_text("\n".join(md) + "\n")
+    table.to_csv(path.with_suffix(".csv"), index=False)
+    return path
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(prog="python -m reproduction.ablation", description=__doc__,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("study", choices=sorted(STUDIES))
+    p.add_argument("--variants", default=None, help="only these variants (comma-separated)")
+    p.add_argument("--seeds", default=None, help="seeds (comma-separated; default the study's)")
+    p.add_argument("--scale", default="paper", choices=["paper", "smoke"])
+    p.add_argument("--jobs", type=int, default=None)
+    p.add_argument("--root", type=Path, default=runs.RESULTS)
+    p.add_argument("--no-progress", action="store_true")
+    args = p.parse_args(argv)
+    study = STUDIES[args.study]
+    names = [v.name for v in study.variants]
+    wanted = args.variants.split(",") if args.variants else names
+    unknown = [w for w in wanted if w not in names]
+    if unknown:
+        print(f"unknown variant(s) {', '.join(unknown)} of {args.study}; choose from "
+              f"{', '.join(names)}", file=sys.stderr)
+        return 2
+    variants = [v for v in study.variants if v.name in wanted]
+    seeds = tuple(int(s) for s in args.seeds.split(",")) if args.seeds else study.seeds
+    if args.scale == "smoke":
+        seeds = seeds[:1]
+    try:
+        plans = [(v, variant_specs(args.root, args.study, v, args.scale, seeds)) for v in variants]
+    except ValueError as exc:               # a value the file cannot take: before any run
+        print(str(exc), file=sys.stderr)
+        return 2
+    t0 = time.monotonic()
+    print(f"ablation {args.study}: {len(variants)} variants × {len(seeds)} seeds = "
+          f"{len(variants) * len(seeds)} runs", flush=True)
+    try:
+        for v, specs in plans:
+            vroot = runs.scale_root(args.scale, variant_dir(args.root, args.study, v))
+            pipeline.run_all(vroot, specs, jobs=args.jobs, progress=not args.no_progress)
+    except pipeline.PipelineError as exc:
+        print(f"pipeline failed: {exc}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        print("interrupted; run the same command again to resume", file=sys.stderr)
+        return 130
+    table = evaluate(args.root, args.study, variants, args.scale, seeds)
+    header = [f"scale: {args.scale}; seeds {', '.join(map(str, seeds))}; "
+              f"runs under `{Path(args.root) / 'ablation' / args.study}`",
+              f"wall time of this command: {time.monotonic() - t0:.0f} s"]
+    if args.scale == "smoke":
+        header.append("**SCALE=smoke**: runs this short only exercise the path")
+    path = report(args.study, table, runs.scale_root(args.scale, args.root), header)
+    print(f"ablation report: {path}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
