@@ -735,7 +735,7 @@ class SimApi:
         return [self.sim.realtime]
 
     def f_loadScene(self, client: ClientState, args: list) -> list:
-        (name,) = _check(args, "s")
+        name, instances = _check(args, "sI")  # instances: our extension (Instances and batches)
         if self.sim.state != STOPPED:
             raise ApiError("simulation is not stopped.")
         name = name.split("@")[0]
@@ -743,7 +743,10 @@ class SimApi:
         if name not in scene_names(self.sim.engine_name):
             raise ApiError(f"scene {name!r} does not exist for engine {self.sim.engine_name!r} "
                            f"(available: {', '.join(scene_names(self.sim.engine_name))}).")
-        self.sim.load_scene(name)
+        try:
+            self.sim.load_scene(name, instances)
+        except ValueError as exc:  # an instance count that does not fit, named in the text
+            raise ApiError(str(exc).replace("--instances", "instances")) from None
         return [1]
 
     # --- parameters (docs/protocol.md, Parameters) ---------------------------------------

@@ -22,6 +22,20 @@ SCENES: dict[str, dict[str, str]] = {
     },
 }
 
+# Scenes that hold several independent instances in one engine (``sim-server --instances N``,
+# docs/protocol.md, Instances and batches): scene -> {engine: "module:Class"}. One instance is
+# always the class above, unchanged.
+INSTANCE_SCENES: dict[str, dict[str, str]] = {
+    "cart_table": {
+        "pybullet": "sim_server.scenes.cart_table_instances_pybullet:PybulletCartTableInstances",
+        "reference": "sim_server.scenes.cart_table_instances:ReferenceCartTableInstances",
+    },
+}
+# Resident memory per instance (MiB), measured on 64 instances: a pybullet DIRECT client costs
+# ~28 MiB and carries 4 instances; a reference instance is a few rows of numbers and objects.
+INSTANCE_MEMORY_MIB: dict[str, float] = {"pybullet": 7.5, "reference": 0.01}
+MAX_INSTANCES = 100_000  # beyond this, paths (/Table[k]) and object lists get slow, not useful
+
 # engine -> the ``sim.physics_*`` constant ``sim.getInt32Param(sim.intparam_dynamic_engine)``
 # answers, so a client can ask a remote server which engine it runs (docs/protocol.md, Parameters).
 ENGINE_CONSTANTS: dict[str, str] = {
@@ -44,8 +58,48 @@ def engine_constant(engine: str) -> int:
     return int(C.SIM_CONSTANTS[ENGINE_CONSTANTS[engine]])
 
 
-def create_engine(engine: str, scene: str, signals: SignalStore | None = None) -> Engine:
-    """Build ``engine`` holding ``scene``; ValueError names what exists if the pair is unknown."""
+def _available_mib() -> float | None:
+    try:
+        with open("/proc/meminfo") as f:
+            for line in f:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) / 1024.0
+    except OSError:
+        pass
+    return None
+
+
+def check_instances(engine: str, scene: str, instances: int) -> None:
+    """ValueError, naming the value that would do, unless ``instances`` of ``scene`` fit here."""
+    if isinstance(instances, bool) or not isinstance(instances, int) or instances < 1:
+        raise ValueError(f"--instances must be an integer of at least 1, got {instances!r}")
+    if instances == 1:
+        return
+    if engine not in INSTANCE_SCENES.get(scene, {}):
+        having = sorted(f"{s} ({', '.join(sorted(e))})" for s, e in INSTANCE_SCENES.items())
+        raise ValueError(f"scene {scene!r} on engine {engine!r} has one instance only: "
+                         f"--instances must be 1 (several instances: {', '.join(having)})")
+    if instances > MAX_INSTANCES:
+        raise ValueError(f"--instances {instances} is above the limit of {MAX_INSTANCES}")
+    per = INSTANCE_MEMORY_MIB[engine]
+    available = _available_mib()
+    # 80 %: the OS, the learner and ZeroMQ's buffers need the rest
+    if available is not None and instances * per > 0.8 * available:
+        fit = max(1, int(0.8 * available / per))
+        raise ValueError(f"--instances {instances} needs about {instances * per:.0f} MiB with "
+                         f"the {engine} engine ({per:g} MiB each), more than 80 % of the "
+                         f"{available:.0f} MiB available: at most {fit} instances fit")
+
+
+def create_engine(engine: str, scene: str, signals: SignalStore | None = None,
+                  instances: int = 1) -> Engine:
+    """Build ``engine`` holding ``scene`` (``instances`` copies of it, each independent);
+    ValueError names what exists if the pair is unknown or the count does not fit."""
+    if instances != 1:
+        check_instances(engine, scene, instances)
+        module_name, class_name = INSTANCE_SCENES[scene][engine].split(":")
+        cls = getattr(importlib.import_module(module_name), class_name)
+        return cls(signals=signals, instances=instances)
     path = SCENES.get(scene, {}).get(engine)
     if path is None:
         pairs = sorted((e, s) for s, engines in SCENES.items() for e in engines)

@@ -40,6 +40,10 @@ def build_parser() -> argparse.ArgumentParser:
                         f"without asking for a pass leaves the barrier (default {BARRIER_TIMEOUT_S:g})")
     p.add_argument("--max-held-per-client", type=int, default=MAX_HELD_PER_CLIENT, metavar="N",
                    help=f"calls of one client waiting for passes at once (default {MAX_HELD_PER_CLIENT})")
+    p.add_argument("--instances", type=int, default=1, metavar="N",
+                   help="N independent copies of the scene, stepped together (cart_table only); "
+                        "instance k's objects are /Table[k], /pivot[k], ..., and batch script "
+                        "functions step them all in one call (default 1: today's scene)")
     p.add_argument("--dt", type=float, default=0.01,
                    help="simulation time step in seconds (default 0.01, the paper's; CoppeliaSim's own default is 0.05)")
     p.add_argument("--max-client-timeout", type=float, default=None, metavar="S",
@@ -101,7 +105,7 @@ def main(argv: list[str] | None = None) -> int:
         return 2
 
     try:
-        sim = Simulation(args.engine, args.scene, dt=args.dt)
+        sim = Simulation(args.engine, args.scene, dt=args.dt, instances=args.instances)
     except ValueError as exc:
         log.error("%s", exc)
         return 2
@@ -121,7 +125,8 @@ def main(argv: list[str] | None = None) -> int:
     install_signal_handlers(server)
     # One machine-readable line on stdout (embedded launchers parse it), one log line on stderr.
     print(f"sim-server ready address={server.address} scene={args.scene} engine={args.engine} "
-          f"dt={args.dt} auth={'curve' if server.security == 'curve' else 'none'}", flush=True)
+          f"dt={args.dt} auth={'curve' if server.security == 'curve' else 'none'}"
+          + (f" instances={args.instances}" if args.instances != 1 else ""), flush=True)
     log.info("ready on %s (scene %s, engine %s, dt %g s; %s)", server.address, args.scene,
              args.engine, args.dt, {"curve": f"CURVE keys from {args.curve}",
                                     "none": "loopback, no authentication",

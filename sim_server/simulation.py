@@ -26,11 +26,12 @@ DT_MIN, DT_MAX = 0.0001, 10.0  # CoppeliaSim clamps dt to this range (docs/proto
 class Simulation:
     """One scene in one engine, with CoppeliaSim's simulation states and clock."""
 
-    def __init__(self, engine_name: str, scene: str, dt: float = 0.01) -> None:
+    def __init__(self, engine_name: str, scene: str, dt: float = 0.01, instances: int = 1) -> None:
         self.engine_name = engine_name
         self.signals = SignalStore()
         self.scene = scene
-        self.engine: Engine = create_engine(engine_name, scene, self.signals)
+        self.instances = instances  # copies of the scene (docs/protocol.md, Instances and batches)
+        self.engine: Engine = create_engine(engine_name, scene, self.signals, instances)
         self.state = STOPPED
         self.dt = float(dt)
         self.t = 0.0
@@ -83,9 +84,12 @@ class Simulation:
         self.dt = min(max(float(dt), DT_MIN), DT_MAX)
         return True
 
-    def load_scene(self, scene: str) -> None:
-        """Replace the scene (same engine). The caller checks the simulation is stopped."""
-        engine = create_engine(self.engine_name, scene, self.signals)
+    def load_scene(self, scene: str, instances: int | None = None) -> None:
+        """Replace the scene (same engine; ``instances`` copies, default the server's count).
+        The caller checks the simulation is stopped; ValueError if the count does not fit."""
+        instances = self.instances if instances is None else instances
+        engine = create_engine(self.engine_name, scene, self.signals, instances)
+        self.instances = instances
         self.engine.close()
         self.engine = engine
         self.scene = scene

@@ -41,7 +41,10 @@ class SceneConnection:
     """The ``sim`` namespace of a server holding ``scene``, and what must be closed with it."""
 
     def __init__(self, scene: str, sim: Any = None, engine: str = "pybullet",
-                 timeout_s: float = 5.0, keys: str | os.PathLike | None = None) -> None:
+                 timeout_s: float = 5.0, keys: str | os.PathLike | None = None,
+                 instances: int = 1) -> None:
+        """``instances``: copies of the scene an embedded server holds (``--instances``); a
+        server at an address keeps its own count."""
         self._server: SimServerProcess | None = None
         if isinstance(sim, Remote):
             sim, keys = sim.address, sim.keys if sim.keys is not None else keys
@@ -51,7 +54,8 @@ class SceneConnection:
         if sim is None or isinstance(sim, str):
             address = sim
             if address is None:
-                self._server = SimServerProcess(scene=scene, engine=engine)
+                extra = ["--instances", str(int(instances))] if instances != 1 else None
+                self._server = SimServerProcess(scene=scene, engine=engine, extra_args=extra)
                 address = self._server.address
             self.address = address
             self.remote: Any = RemoteApiClient(address, timeout_s=timeout_s, keys=keys)
@@ -115,11 +119,13 @@ Sim = Union[None, str, Remote, SceneConnection, Any]
 
 
 def connect(scene: str, sim: Sim = None, engine: str = "pybullet",
-            timeout_s: float = 5.0, keys: str | os.PathLike | None = None) -> SceneConnection:
+            timeout_s: float = 5.0, keys: str | os.PathLike | None = None,
+            instances: int = 1) -> SceneConnection:
     """A :class:`SceneConnection` to ``scene`` through ``sim`` (see the module docstring);
-    ``keys``: a CURVE keys directory for an address (``Remote(address, keys)`` says the same)."""
+    ``keys``: a CURVE keys directory for an address (``Remote(address, keys)`` says the same);
+    ``instances``: copies of the scene in an embedded server."""
     if isinstance(sim, SceneConnection):
         if sim.scene != scene:
             raise ValueError(f"the connection holds scene {sim.scene!r}, not {scene!r}")
         return sim
-    return SceneConnection(scene, sim, engine, timeout_s, keys)
+    return SceneConnection(scene, sim, engine, timeout_s, keys, instances)

@@ -1,0 +1,158 @@
+"""Many instances per server, stepped in one round trip (issue 10), side by side in one run.
+
+- cart-table env steps/s: one ``CartTableEnv`` over the wire; ``CartTableVectorEnv`` with 64
+  instances in one server; the same 64 over two servers (``MultiServerVectorEnv``, one per
+  core); Gymnasium's ``AsyncVectorEnv`` with 2 worker processes each stepping ``CartTableEnv``
+  in-process (``sim_server.local.LocalClient``: no wire at all). Both engines.
+- per call: raw pyzmq round trip, ``sim.getSimulationTime``, ``sim.step`` and the same pass
+  in-process (reference engine, one instance).
+Every env steps with the same random forces (±5 N: the tables fall and autoreset now and then).
+Rounds are interleaved; medians are printed.
+"""
+from __future__ import annotations
+
+import statistics
+import subprocess
+import sys
+import time
+
+import cbor2
+import gymnasium as gym
+import numpy as np
+import zmq
+
+from bench.bench_protocol import ECHO, _time_per_call
+from client.envs.cart_table import CartTableEnv
+from client.envs.vector import CartTableVectorEnv, make_cart_table_vector_env
+from client.transport import RemoteApiClient, SimServerProcess
+from sim_server.catalogue import create_engine
+
+N = 64
+TARGETS = {"pybullet": 20_000, "reference": 100_000}
+
+
+def _local_env(engine: str) -> CartTableEnv:
+    from sim_server.local import LocalClient
+
+    return CartTableEnv(task=1, sim=LocalClient("cart_table", engine), max_episode_steps=1000)
+
+
+def _rate_vector(env: gym.vector.VectorEnv, steps: int) -> float:
+    """Sub-env steps per second."""
+    rng = np.random.default_rng(0)
+    actions = rng.uniform(-5, 5, (steps, env.num_envs, 1)).astype(np.float32)
+    env.reset(seed=0)
+    t0 = time.perf_counter()
+    for s in range(steps):
+        env.step(actions[s])
+    return steps * env.num_envs / (time.perf_counter() - t0)
+
+
+def _rate_single(env: CartTableEnv, steps: int) -> float:
+    actions = np.random.default_rng(0).uniform(-5, 5, (steps, 1)).astype(np.float32)
+    env.reset(seed=0)
+    t0 = time.perf_counter()
+    for s in range(steps):
+        if env.step(actions[s])[2]:
+            env.reset()
+    return steps / (time.perf_counter() - t0)
+
+
+def measure_envs(rounds: int = 3) -> dict[str, float]:
+    envs: dict[str, tuple] = {}
+    try:
+        for engine in ("pybullet", "reference"):
+            envs[f"single env over the wire ({engine})"] = (
+                CartTableEnv(task=1, engine=engine, max_episode_steps=1000), _rate_single, 1500)
+            envs[f"vector env, {N} instances, 1 server ({engine})"] = (
+                CartTableVectorEnv(N, task=1, engine=engine, max_episode_steps=1000),
+                _rate_vector, 150 if engine == "pybullet" else 600)
+            envs[f"vector env, {N} instances, 2 servers ({engine})"] = (
+                make_cart_table_vector_env(N, task=1, servers=2, engine=engine,
+                                           max_episode_steps=1000),
+                _rate_vector, 150 if engine == "pybullet" else 600)
+            envs[f"Gymnasium AsyncVectorEnv, 2 workers in-process ({engine})"] = (
+                gym.vector.AsyncVectorEnv([lambda e=engine: _local_env(e)] * 2),
+                _rate_vector, 1500)
+        samples: dict[str, list[float]] = {k: [] for k in envs}
+        for _ in range(rounds):
+            for name, (env, fn, steps) in envs.items():
+                samples[name].append(fn(env, steps))
+    finally:
+        for env, _, _ in envs.values():
+            env.close()
+    return {k: statistics.median(v) for k, v in samples.items()}
+
+
+def measure_calls(rounds: int = 5, n: int = 500) -> dict[str, float]:
+    """µs per call: the raw floor, two server calls and the pass they wait for."""
+    echo = subprocess.Popen([sys.executable, "-c", ECHO], stdout=subprocess.PIPE, text=True)
+    srv = SimServerProcess(scene="cart_table", engine="reference")
+    eng = create_engine("reference", "cart_table")
+    try:
+        raw = zmq.Context.instance().socket(zmq.REQ)
+        raw.connect(f"tcp://127.0.0.1:{int(echo.stdout.readline())}")
+        msg = cbor2.dumps({"func": "sim.getSimulationTime", "args": [], "argsL": 0, "uuid": "x" * 36})
+
+        def raw_rt() -> None:
+            raw.send(msg)
+            raw.recv()
+
+        client = RemoteApiClient(srv.address)
+        sim = client.require("sim")
+        sim.setStepping(True)
+        sim.startSimulation()
+        eng.set_joint_position(0, 0.01)
+        eng.start()
+        cases = {"raw pyzmq round trip": raw_rt, "sim.getSimulationTime": sim.getSimulationTime,
+                 "sim.step": sim.step, "reference pass in-process": lambda: eng.step(0.01)}
+        samples: dict[str, list[float]] = {k: [] for k in cases}
+        for _ in range(rounds):
+            for name, fn in cases.items():
+                samples[name].append(_time_per_call(fn, n))
+        sim.stopSimulation()
+        client.close()
+        raw.send(b"quit")
+        raw.recv()
+        raw.close(0)
+    finally:
+        eng.close()
+        srv.close()
+        if echo.poll() is None:
+            echo.wait(timeout=5)
+    return {k: statistics.median(v) for k, v in samples.items()}
+
+
+def main() -> None:
+    res = measure_envs()
+    print("\n== vector envs: cart-table env steps/s (medians; ratios against the single env over "
+          "the wire of the same engine) ==")
+    for name, rate in res.items():
+        engine = name.rsplit("(", 1)[1].rstrip(")")
+        base = res[f"single env over the wire ({engine})"]
+        print(f"  {name:<58}{rate:11,.0f} /s  {rate / base:7.1f}×")
+    for engine, target in TARGETS.items():
+        one = res[f"vector env, {N} instances, 1 server ({engine})"]
+        two = res[f"vector env, {N} instances, 2 servers ({engine})"]
+        gym_async = res[f"Gymnasium AsyncVectorEnv, 2 workers in-process ({engine})"]
+        best = max(one, two)
+        print(f"  {engine}: {N} instances over the wire {best:,.0f} steps/s (target ≥ {target:,}): "
+              f"{'OK' if best >= target else 'MISSED'}; vs AsyncVectorEnv(2) {best / gym_async:.1f}× "
+              f"(target ≥ 2×): {'OK' if best >= 2 * gym_async else 'MISSED'}")
+    calls = measure_calls()
+    raw = calls["raw pyzmq round trip"]
+    print("\n== per call (µs, medians; reference engine, one instance) ==")
+    for name, us in calls.items():
+        print(f"  {name:<42}{us:9.1f} µs   {us / raw:5.2f}× raw")
+    added = calls["sim.getSimulationTime"] - raw
+    step_added = calls["sim.step"] - raw - calls["reference pass in-process"]
+    print(f"  sim.getSimulationTime = raw + {added:.1f} µs (target ≤ +30): "
+          f"{'OK' if added <= 30 else 'MISSED'}")
+    print(f"  sim.step = raw + pass + {step_added:.1f} µs (target ≤ +30): "
+          f"{'OK' if step_added <= 30 else 'MISSED'}")
+    print("  biped, 16 instances: not built yet (the biped scene has one instance per server)")
+    print("  make fall-probability in parallel: not built yet (evaluates one episode at a time)")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,223 @@
+"""Many scene instances per server (``sim-server --instances N``), the batch script functions and
+the Gymnasium vector env over them (docs/protocol.md, Instances and batches)."""
+from __future__ import annotations
+
+import math
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from client.envs.cart_table import CartTableEnv
+from client.envs.vector import CartTableVectorEnv, MultiServerVectorEnv, make_cart_table_vector_env
+from client.transport import RemoteApiClient, RemoteApiError, SimServerProcess
+
+
+@pytest.fixture(scope="module")
+def reference64():
+    with SimServerProcess(scene="cart_table", engine="reference",
+                          extra_args=["--instances", "64"]) as srv:
+        yield srv
+
+
+def _compare_with_single(vec: CartTableVectorEnv, single: CartTableEnv, k: int, seed: int,
+                         actions: np.ndarray, results: list, obs0: np.ndarray, exact: bool) -> int:
+    """Replay sub-env k's actions on a one-instance env seeded ``seed + k``, with the
+    next-step autoreset done by hand; return the number of episode ends seen."""
+    eq = (lambda a, b: np.array_equal(a, b)) if exact else (
+        lambda a, b: np.allclose(a, b, rtol=0, atol=1e-9))
+    o, _ = single.reset(seed=seed + k)
+    assert eq(o, obs0[k])
+    ends = 0
+    for s, (ro, rr, rte, rtr, _) in enumerate(results):
+        if s > 0 and (results[s - 1][2][k] or results[s - 1][3][k]):
+            o, _ = single.reset()
+            r, te, tr = 0.0, False, False
+        else:
+            o, r, te, tr, _ = single.step(actions[s, k])
+        assert eq(o, ro[k]), (k, s, o, ro[k])
+        assert eq(np.float64(r), rr[k]) and te == rte[k] and tr == rtr[k], (k, s)
+        ends += te or tr
+    return ends
+
+
+def test_64_instances_equal_single_instance_runs_bit_for_bit(reference64, reference_server):
+    seed, steps = 100, 160
+    vec = CartTableVectorEnv(64, task=2, sim=reference64.address, max_episode_steps=120)
+    single = CartTableEnv(task=2, sim=reference_server.address, max_episode_steps=120)
+    try:
+        assert vec.metadata["autoreset_mode"].value == "NextStep" and vec.engine == "reference"
+        rng = np.random.default_rng(7)
+        # each instance its own actions: a sinusoid of its own phase plus noise, some fall
+        actions = (20.0 * np.sin(0.05 * np.arange(steps)[:, None] + np.arange(64)[None, :])
+                   + rng.normal(0.0, 15.0, (steps, 64)))[..., None].astype(np.float32)
+        obs0, _ = vec.reset(seed=seed)
+        results = [vec.step(actions[s]) for s in range(steps)]
+        ends = sum(_compare_with_single(vec, single, k, seed, actions, results, obs0, exact=True)
+                   for k in range(64))
+        assert ends > 10  # falls and truncations happened, and autoresets with them
+    finally:
+        vec.close()
+        single.close()
+
+
+def test_pybullet_instances_equal_single_instance_runs():
+    seed, steps = 3, 120
+    vec = CartTableVectorEnv(6, task=2, engine="pybullet", max_episode_steps=100)
+    single = CartTableEnv(task=2, engine="pybullet", max_episode_steps=100)
+    try:
+        actions = np.random.default_rng(1).uniform(-40, 40, (steps, 6, 1)).astype(np.float32)
+        obs0, _ = vec.reset(seed=seed)
+        results = [vec.step(actions[s]) for s in range(steps)]
+        for k in (0, 3, 5):  # two groups of the layout (4 instances per pybullet client)
+            _compare_with_single(vec, single, k, seed, actions, results, obs0, exact=False)
+    finally:
+        vec.close()
+        single.close()
+
+
+def test_a_terminating_instance_does_not_disturb_the_others(reference64):
+    vec = CartTableVectorEnv(64, task=1, sim=reference64.address, max_episode_steps=1000)
+    try:
+        rng = np.random.default_rng(3)
+        actions = rng.uniform(-5, 5, (80, 64, 1)).astype(np.float32)
+        runs = []
+        for push in (False, True):
+            a = actions.copy()
+            if push:
+                a[:, 0, 0] = 50.0  # instance 0 runs off the table and is reset, again and again
+            vec.reset(seed=0)
+            runs.append([vec.step(a[s]) for s in range(80)])
+        assert any(r[2][0] for r in runs[1]) and not any(r[2][0] for r in runs[0])
+        for quiet, pushed in zip(*runs):
+            assert np.array_equal(quiet[0][1:], pushed[0][1:])
+            assert np.array_equal(quiet[1][1:], pushed[1][1:])
+    finally:
+        vec.close()
+
+
+def test_partial_reset_and_split_step(reference64):
+    vec = CartTableVectorEnv(8, task=1, sim=reference64.address)
+    try:
+        vec.reset(seed=0)
+        for _ in range(5):
+            vec.step(np.full((8, 1), 3.0, np.float32))
+        mask = np.zeros(8, dtype=bool)
+        mask[[2, 5]] = True
+        obs, info = vec.reset(options={"reset_mask": mask})
+        assert np.allclose(obs[mask], [math.cos(math.radians(1)), math.sin(math.radians(1)), 0, 0, 0])
+        assert not np.allclose(obs[~mask][:, 2:], 0.0) and info["_theta0"].tolist() == mask.tolist()
+        vec.step_async(np.zeros((8, 1), np.float32))
+        with pytest.raises(RuntimeError):
+            vec.step_async(np.zeros((8, 1), np.float32))
+        o, r, te, tr, _ = vec.step_wait()
+        assert o.shape == (8, 5) and r.shape == (8,) and not te.any()
+    finally:
+        vec.close()
+
+
+def test_several_servers_equal_one_server(reference64):
+    seed = 11
+    one = CartTableVectorEnv(8, task=2, sim=reference64.address, max_episode_steps=50)
+    two = make_cart_table_vector_env(8, task=2, servers=2, engine="reference", max_episode_steps=50)
+    try:
+        assert isinstance(two, MultiServerVectorEnv) and two.num_envs == 8
+        a = np.random.default_rng(5).uniform(-30, 30, (90, 8, 1)).astype(np.float32)
+        o1, _ = one.reset(seed=seed)
+        o2, _ = two.reset(seed=seed)
+        assert np.array_equal(o1, o2)
+        for s in range(90):
+            r1, r2 = one.step(a[s]), two.step(a[s])
+            for x, y in zip(r1[:4], r2[:4]):
+                assert np.array_equal(x, y)
+    finally:
+        one.close()
+        two.close()
+
+
+def test_paths_and_single_instance_functions(reference64):
+    """Instance k answers to /Table[k]; instance 0 also to /Table, with today's functions."""
+    from coppeliasim_zmqremoteapi_client import RemoteAPIClient
+
+    host, port = reference64.address.rsplit("//", 1)[1].rsplit(":", 1)
+    sim = RemoteAPIClient(host, int(port)).require("sim")
+    sim.stopSimulation()
+    assert sim.getObject("/Table") == 1 and sim.getObject("/pivot") == 0
+    assert [sim.getObject(f"/Table[{k}]") for k in (0, 1, 63)] == [1, 5, 253]
+    assert sim.getObject("/pivot[63]") == 252 and sim.getObject("/Cart[10]") == 43
+    assert sim.getObject("/Table[64]", {"noError": True}) == -1
+    sim.setJointPosition(sim.getObject("/pivot[5]"), 0.02)
+    sim.setStepping(True)
+    sim.startSimulation()
+    state = sim.callScriptFunction("envStep@Table", sim.scripttype_childscript, 1.0)
+    assert len(state) == 4 and state[2] > 0  # instance 0: pushed forward
+    assert sim.getJointPosition(sim.getObject("/pivot[5]")) > 0.02  # instance 5 falls forward
+    assert sim.callScriptFunction("getInstances@Table", 1) == 64
+    sim.stopSimulation()
+    assert sim.getJointPosition(sim.getObject("/pivot[5]")) == 0.02  # the run's start restored
+
+
+def test_single_instance_server_is_unchanged(sim, reference_server):
+    assert "envStepBatch@Table" not in sim.getScriptFunctions()
+    with pytest.raises(ValueError, match="--instances"):
+        CartTableVectorEnv(sim=reference_server.address)
+
+
+@pytest.mark.parametrize("args, expected", [
+    ([b"\x00" * 8 * 63], "expected 64 values (512 bytes"),
+    ([[1.0] * 65], "expected 64 values, got 65"),
+    ([np.r_[np.zeros(3), np.nan, np.zeros(60)].tobytes()], "value 3 is nan"),
+    ([np.r_[np.zeros(10), np.inf, np.zeros(53)].tobytes()], "value 10 is inf"),
+    ([np.zeros(64).tobytes(), [64], np.zeros(1).tobytes()], "instance index 64 out of range: this scene has 64 instances (0…63)"),
+    ([np.zeros(64).tobytes(), [-1], np.zeros(1).tobytes()], "instance index -1 out of range"),
+    ([np.zeros(64).tobytes(), b"\x01" * 10, np.zeros(10).tobytes()], "expected 64 bytes, got 10"),
+    ([np.zeros(64).tobytes(), [1, 2], np.zeros(1).tobytes()], "expected 2 values"),
+    ([np.zeros(64).tobytes(), [1], None], "expected 1 initial angles"),
+    ([np.zeros(64).tobytes(), [3], [float("nan")]], "value 0 is nan"),
+    ([], "expects (forces, which=None, theta0=None): 64 cart forces"),
+])
+def test_bad_batches_get_err_and_change_nothing(reference64, args, expected):
+    c = RemoteApiClient(reference64.address)
+    try:
+        c.call("sim.stopSimulation")
+        c.call("sim.setStepping", [True])  # else the run free-runs between our calls
+        c.call("sim.startSimulation")
+        before = c.call("sim.callScriptFunction", ["getStateBatch@Table", 1])
+        with pytest.raises(RemoteApiError) as err:
+            c.call("sim.callScriptFunction", ["envStepBatch@Table", 1, *args])
+        assert expected in str(err.value)
+        assert c.call("sim.callScriptFunction", ["getStateBatch@Table", 1]) == before
+        with pytest.raises(RemoteApiError, match="instance index 99 out of range"):
+            c.call("sim.callScriptFunction", ["envResetBatch@Table", 1, [99], [0.0]])
+        assert c.call("sim.callScriptFunction", ["getStateBatch@Table", 1]) == before
+        c.call("sim.stopSimulation")
+    finally:
+        c.close()
+
+
+@pytest.mark.parametrize("argv, expected", [
+    (["--engine", "pybullet", "--instances", "99999"], "at most"),
+    (["--engine", "reference", "--instances", "0"], "at least 1"),
+    (["--scene", "biped", "--instances", "4"], "--instances must be 1"),
+])
+def test_instances_that_cannot_be_served_stop_at_start(argv, expected):
+    proc = subprocess.run([sys.executable, "-m", "sim_server", "--bind", "tcp://127.0.0.1:0", *argv],
+                          capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 2 and not proc.stdout
+    lines = [ln for ln in proc.stderr.splitlines() if ln.strip()]
+    assert len(lines) == 1 and expected in lines[0], proc.stderr
+
+
+def test_load_scene_with_a_count(reference64):
+    c = RemoteApiClient(reference64.address)
+    try:
+        c.call("sim.stopSimulation")
+        with pytest.raises(RemoteApiError, match="instances must be an integer of at least 1"):
+            c.call("sim.loadScene", ["cart_table", 0])
+        assert c.call("sim.loadScene", ["cart_table", 3]) == 1
+        assert c.call("sim.callScriptFunction", ["getInstances@Table", 1]) == 3
+        assert c.call("sim.loadScene", ["cart_table", 64]) == 1
+        assert c.call("sim.callScriptFunction", ["getInstances@Table", 1]) == 64
+    finally:
+        c.close()
