@@ -70,11 +70,11 @@ crosscheck: $(CROSSCHECK_STAMP)
 	$(PY) -m reproduction.crosscheck --scale '$(SCALE)' --out results $(CROSSCHECK_ARGS)
 
 # One change at a time (issue 14, docs/extensions.md): why DDPG collapses on the biped (Table 1,
-# then one value changed per variant, 3 seeds), and what SAC needs there (5 seeds). Writes
+# then one value changed per variant, 3 seeds), and what SAC needs there (3 seeds). Writes
 # results/ablation-<study>.md; VARIANTS=a,b narrows; SCALE=smoke exercises the path.
 VARIANTS ?=
 .PHONY: ablation-ddpg ablation-sac
 ablation-ddpg: $(STAMP)
 	$(PY) -m reproduction.ablation ddpg-biped --scale '$(SCALE)' $(if $(VARIANTS),--variants $(VARIANTS)) $(if $(JOBS),--jobs $(JOBS))
 ablation-sac: $(STAMP)
-	$(PY) -m reproduction.ablation sac-biped --seeds 1,2,3,4,5 --scale '$(SCALE)' $(if $(VARIANTS),--variants $(VARIANTS)) $(if $(JOBS),--jobs $(JOBS))
+	$(PY) -m reproduction.ablation sac-biped --scale '$(SCALE)' $(if $(VARIANTS),--variants $(VARIANTS)) $(if $(JOBS),--jobs $(JOBS))

@@ -78,15 +78,25 @@ STUDIES = {
         Variant("gamma-0.99+batch-256", {"gamma": 0.99, "batch_size": 256},
                 "the two changes that bring DDPG closest to SAC's defaults"),
     )),
-    # SAC's defaults against the changes tried for reliability on the biped.
+    # SAC on the biped: the SAC paper's values (raw reward), then one change at a time; the
+    # shipped file (hyperparams/biped/sac.yaml) is the change that worked: rewards x0.1.
     "sac-biped": Study("biped", "sac", (1, 2, 3), (
-        Variant("defaults", {}, "hyperparams/biped/sac.yaml as shipped"),
-        Variant("raw-obs", {"obs_scale": [1.0, 1.0, 1.0, 1.0]},
-                "no observation scaling, as Stable-Baselines3 ran it"),
-        Variant("reward-0.1", {"reward_scale": 0.1}, "rewards /10: Q of O(100) against an entropy term of O(1)"),
-        Variant("gamma-0.95", {"gamma": 0.95}, "a 0.2 s horizon: less bootstrapped value to overestimate"),
-        Variant("target-entropy-0", {"target_entropy": 0.0}, "a wider policy: more exploration"),
-        Variant("alpha-0.1", {"alpha_init": 0.1}, "start with a tenth of the entropy weight"),
+        Variant("shipped", {}, "hyperparams/biped/sac.yaml as shipped (rewards x0.1)"),
+        Variant("sac-paper", {"reward_scale": 1.0},
+                "the SAC paper's and Stable-Baselines3's raw reward"),
+        Variant("sac-paper+raw-obs", {"reward_scale": 1.0, "obs_scale": [1.0, 1.0, 1.0, 1.0]},
+                "raw reward and no observation scaling, as Stable-Baselines3 ran it"),
+        Variant("sac-paper+gamma-0.95", {"reward_scale": 1.0, "gamma": 0.95},
+                "raw reward, a 0.2 s horizon: less bootstrapped value to fit"),
+        Variant("sac-paper+target-entropy-0", {"reward_scale": 1.0, "target_entropy": 0.0},
+                "raw reward, a wider policy: more exploration"),
+        Variant("sac-paper+alpha-0.1", {"reward_scale": 1.0, "alpha_init": 0.1},
+                "raw reward, a tenth of the initial entropy weight"),
+        Variant("sac-paper+cm", {"reward_scale": 1.0},
+                "raw reward, Eq. (24) read in centimetres (docs/decisions.md, Rewards and units)",
+                ("zmp_unit=cm",)),
+        Variant("reward-0.03", {"reward_scale": 0.03}, "rewards x0.03: Q of O(30)"),
+        Variant("gamma-0.95", {"gamma": 0.95}, "rewards x0.1 and a 0.2 s horizon"),
         # trained on impacts drawn uniformly over the fall-probability sweep's range (its grid
         # points themselves are almost surely never drawn: the sweep stays unseen)
         Variant("random-impacts", {}, "the ball's mass and release angle drawn per episode",
