@@ -16,7 +16,7 @@ $(STAMP): setup.cfg pyproject.toml
 
 # `make test` also installs the optional extras whose tests run in CI (each extra's tests say
 # so); the default install, `make figure-9` among them, never needs them.
-TEST_EXTRAS := test,crosscheck,ray
+TEST_EXTRAS := test,crosscheck,ray,video
 COMMA := ,
 EXTRAS_STAMP := $(VENV)/.extras-$(subst $(COMMA),-,$(TEST_EXTRAS))
 
@@ -64,3 +64,18 @@ $(CROSSCHECK_STAMP): $(STAMP)
 .PHONY: crosscheck
 crosscheck: $(CROSSCHECK_STAMP)
 	$(PY) -m reproduction.crosscheck --scale '$(SCALE)' --out results $(CROSSCHECK_ARGS)
+
+# The supplementary video regenerated (issue 11, reproduction/video.py): the biped struck by the
+# scene's ball, filmed through the remote API's vision sensor, waist locked / model-ZMP / one run
+# per algorithm that `make figure-13` left (paper-scale, else smoke; none: the classical two, and
+# it says so), side by side. Writes results/video-biped.mp4 and .gif; needs the `video` extra,
+# installed here on first use. VIDEO_ARGS passes options, e.g. --task cart-table-1,
+# --run DIR, --ball-mass 3.8 --release-angle 15, --sim tcp://host:23000.
+VIDEO_ARGS ?=
+VIDEO_STAMP := $(VENV)/.extras-video
+$(VIDEO_STAMP): $(STAMP)
+	$(PY) -m pip install --quiet -e '.[video]'
+	touch $@
+.PHONY: video
+video: $(VIDEO_STAMP)
+	$(PY) -m reproduction.video --out results $(if $(SIM),--sim $(firstword $(subst $(COMMA), ,$(SIM)))) $(if $(SIM_KEYS),--sim-keys $(SIM_KEYS)) $(VIDEO_ARGS)

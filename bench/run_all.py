@@ -4,7 +4,8 @@ from __future__ import annotations
 import importlib
 import sys
 
-BENCHES = ["bench.bench_protocol", "bench.bench_train", "bench.bench_biped", "bench.bench_ray"]
+BENCHES = ["bench.bench_protocol", "bench.bench_train", "bench.bench_biped", "bench.bench_vision",
+           "bench.bench_ray"]
 
 
 def main() -> int:

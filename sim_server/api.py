@@ -21,8 +21,10 @@ from typing import Any, Callable
 
 from . import constants as C
 from .engines.base import (
-    OBJECT_FORCE_SENSOR, OBJECT_JOINT, OBJECT_SHAPE, EngineError, SceneObject,
+    OBJECT_FORCE_SENSOR, OBJECT_JOINT, OBJECT_SHAPE, OBJECT_VISION_SENSOR, EngineError,
+    SceneObject,
 )
+from .engines.vision import VisionSensor, crop, encode
 from .catalogue import engine_constant, scene_names
 from .simulation import STOPPED, Simulation
 from .spatial import (
@@ -294,7 +296,8 @@ class SimApi:
         if kind is not None and obj.object_type != kind:
             raise ApiError({OBJECT_JOINT: "object is not a joint.",
                             OBJECT_SHAPE: "object is not a shape.",
-                            OBJECT_FORCE_SENSOR: "object is not a force sensor."}[kind])
+                            OBJECT_FORCE_SENSOR: "object is not a force sensor.",
+                            OBJECT_VISION_SENSOR: "object is not a vision sensor."}[kind])
         return obj
 
     def _children(self, parent: int) -> list[SceneObject]:
@@ -497,6 +500,8 @@ class SimApi:
         created = self.sim.engine.created
         if handle in created:
             created.set_world_pose(handle, pose)
+        elif handle in self.sim.engine.vision_sensors:  # a camera has no physics: it may move
+            self.sim.engine.vision_sensors[handle].set_pose(*pose)
         elif quaternion is None:
             self.sim.engine.set_object_position(handle, pose[0])
         else:
@@ -614,9 +619,13 @@ class SimApi:
 
     _SHAPE_FLAGS = {K["shapeintparam_static"]: "static", K["shapeintparam_respondable"]: "respondable"}
 
+    _RESOLUTION_AXES = {K["visionintparam_resolution_x"]: 0, K["visionintparam_resolution_y"]: 1}
+
     def f_getObjectInt32Param(self, client: ClientState, args: list) -> list:
         h, pid = _check(args, "ii")
         obj = self._object(h)
+        if obj.object_type == OBJECT_VISION_SENSOR and pid in self._RESOLUTION_AXES:
+            return [self.sim.engine.vision_sensor(h).resolution[self._RESOLUTION_AXES[pid]]]
         name = self._SHAPE_FLAGS.get(pid)
         if name is None or obj.object_type != OBJECT_SHAPE:
             return []  # parameter not retrieved: CoppeliaSim returns nothing
@@ -629,6 +638,14 @@ class SimApi:
     def f_setObjectInt32Param(self, client: ClientState, args: list) -> list:
         h, pid, value = _check(args, "iii")
         obj = self._object(h)
+        if obj.object_type == OBJECT_VISION_SENSOR and pid in self._RESOLUTION_AXES:
+            # Only while stopped, as the time step: a video's frames keep one size per run.
+            # Running, 0 = not set, without an error (docs/protocol.md, Vision sensors).
+            sensor = self.sim.engine.vision_sensor(h)
+            if self.sim.state != STOPPED:
+                return [0]
+            sensor.set_resolution(self._RESOLUTION_AXES[pid], value)
+            return [1]
         name = self._SHAPE_FLAGS.get(pid)
         if name is None or obj.object_type != OBJECT_SHAPE:
             return [0]  # parameter not set, as CoppeliaSim answers
@@ -654,6 +671,41 @@ class SimApi:
             return [0, [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]]
         force, torque = self.sim.engine.read_force_sensor(h)
         return [1, [float(v) for v in force], [float(v) for v in torque]]
+
+    # --- vision sensors (docs/protocol.md, Vision sensors) -----------------------------------
+    def _vision_sensor(self, handle: int) -> VisionSensor:
+        self._object(handle, OBJECT_VISION_SENSOR)
+        return self.sim.engine.vision_sensor(handle)
+
+    def f_handleVisionSensor(self, client: ClientState, args: list) -> list:
+        """Take a picture now (the only place anything is rendered). ``sim.handle_all``: every
+        sensor of the scene. Returns (detection count 0, no auxiliary packets: no image
+        processing filters here)."""
+        (h,) = _check(args, "i")
+        engine = self.sim.engine
+        sensors = (list(engine.vision_sensors.values()) if h == HANDLE_ALL
+                   else [self._vision_sensor(h)])
+        for sensor in sensors:
+            sensor.image = engine.render_vision_sensor(sensor)
+        return [0, [], []]
+
+    def f_getVisionSensorImg(self, client: ClientState, args: list) -> list:
+        """(image bytes, [resX, resY]) of the last picture, CoppeliaSim 4.6's signature:
+        ``(handle, options=0, rgbaCutOff=0.0, pos=[0, 0], size=[0, 0])``; rows bottom first."""
+        h, options, _cutoff, pos, size = _check(args, "iIFTT")
+        sensor = self._vision_sensor(h)
+        if sensor.image is None:
+            raise ApiError("the vision sensor has no image yet: call sim.handleVisionSensor first.")
+        pos = [0.0, 0.0] if pos is None else _vec(pos, 2, 4)
+        size = [0.0, 0.0] if size is None else _vec(size, 2, 5)
+        if not all(math.isfinite(v) and v == int(v) for v in pos + size):
+            raise ApiError("invalid arguments: pos and size are whole pixels.")
+        part = crop(sensor.image, [int(v) for v in pos], [int(v) for v in size])
+        return [encode(part, options or 0), [int(part.shape[1]), int(part.shape[0])]]
+
+    def f_getVisionSensorResolution(self, client: ClientState, args: list) -> list:
+        (h,) = _check(args, "i")
+        return [list(self._vision_sensor(h).resolution)]
 
     # --- scripts -----------------------------------------------------------------------------
     def f_callScriptFunction(self, client: ClientState, args: list) -> list | WaitForPasses:

@@ -58,6 +58,7 @@ SIM_CONSTANTS: dict[str, int | float | str] = {
     "primitiveshape_cone": 6, "primitiveshape_heightfield": 7, "primitiveshape_capsule": 8,
     # object parameters (sim.get/setObjectInt32Param)
     "shapeintparam_static": 3003, "shapeintparam_respondable": 3004,
+    "visionintparam_resolution_x": 1002, "visionintparam_resolution_y": 1003,
     # joints
     "joint_revolute_subtype": 10, "joint_prismatic_subtype": 11, "joint_spherical_subtype": 12,
     "jointmode_kinematic": 0, "jointmode_passive": 0, "jointmode_dependent": 4,

@@ -18,7 +18,9 @@ from scipy.linalg import expm
 
 from client.controllers import CartTableLQR, linearized_model
 from sim_server.catalogue import create_engine, engine_names, scene_names
-from sim_server.engines.base import JOINT_PRISMATIC, JOINT_REVOLUTE, OBJECT_JOINT, OBJECT_SHAPE, EngineError
+from sim_server.engines.base import (
+    JOINT_PRISMATIC, JOINT_REVOLUTE, OBJECT_JOINT, OBJECT_SHAPE, OBJECT_VISION_SENSOR, EngineError,
+)
 from sim_server.engines.pybullet_base import PybulletEngine
 from sim_server.scenes.cart_table_params import CartTableParams
 from sim_server.scenes.cart_table_pybullet import PybulletCartTable
@@ -111,6 +113,7 @@ def test_objects_and_script_functions(engine):
         ("Table", OBJECT_SHAPE, PIVOT, None),
         ("slider", OBJECT_JOINT, TABLE, JOINT_PRISMATIC),
         ("Cart", OBJECT_SHAPE, SLIDER, None),
+        ("Camera", OBJECT_VISION_SENSOR, -1, None),
     ]
     fns = engine.script_functions()
     (params,) = fns["getParameters@Table"].call()

@@ -320,7 +320,7 @@ def test_bad_creation_arguments(pb_sim, pybullet_server, func, args, message):
     with RemoteApiClient(pybullet_server.address) as c:
         with pytest.raises(RemoteApiError, match=message):
             c.call(func, args)
-    assert pb_sim.getObjectsInTree(pb_sim.handle_scene) == [0, 1, 2, 3]  # nothing was created
+    assert pb_sim.getObjectsInTree(pb_sim.handle_scene) == [0, 1, 2, 3, 4]  # nothing was created
 
 
 def test_bad_masses_poses_and_aliases(pb_sim):

@@ -12,6 +12,10 @@ Objects created through the API (``sim.createDummy``, ``sim.createPrimitiveShape
 ``engine.created`` (``sim_server.engines.created``). An engine calls ``self.created.start()`` at
 the end of its ``start()`` and ``self.created.stop()`` at the beginning of its ``stop()``; one with
 physics sets ``supports_created_shapes`` and implements the body hooks (``spawn_body`` ...).
+
+Vision sensors (``sim_server.engines.vision``) are scene objects of type
+``OBJECT_VISION_SENSOR`` listed in ``engine.vision_sensors`` by handle; an engine that can draw
+implements :meth:`Engine.render_vision_sensor`, called only by ``sim.handleVisionSensor``.
 """
 from __future__ import annotations
 
@@ -20,12 +24,16 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING, Callable, Sequence
 
 if TYPE_CHECKING:
+    import numpy as np
+
     from .created import Created
+    from .vision import VisionSensor
 
 # Object types and joint subtypes, with CoppeliaSim's numbers (docs/protocol.md, Constants).
 OBJECT_SHAPE = 0
 OBJECT_JOINT = 1
 OBJECT_DUMMY = 4
+OBJECT_VISION_SENSOR = 9
 OBJECT_FORCE_SENSOR = 12
 JOINT_REVOLUTE = 10
 JOINT_PRISMATIC = 11
@@ -90,6 +98,8 @@ class Engine(abc.ABC):
 
         self.signals = signals if signals is not None else SignalStore()
         self.created = CreatedObjects(self)
+        # The scene's vision sensors by handle (they are also in objects()); scenes add them.
+        self.vision_sensors: dict[int, VisionSensor] = {}
 
     # --- scene description -------------------------------------------------------------
     @abc.abstractmethod
@@ -171,6 +181,19 @@ class Engine(abc.ABC):
     def shape_flags(self, handle: int) -> tuple[bool, bool]:
         """(static, respondable) of one of the scene's own shapes."""
         return False, False
+
+    # --- vision sensors (sim_server.engines.vision) ---------------------------------------
+    def vision_sensor(self, handle: int) -> VisionSensor:
+        sensor = self.vision_sensors.get(handle)
+        if sensor is None:
+            raise EngineError("object is not a vision sensor.")
+        return sensor
+
+    def render_vision_sensor(self, sensor: VisionSensor) -> np.ndarray:
+        """The picture ``sensor`` sees now: uint8 RGB of shape (res y, res x, 3), row 0 the
+        bottom. Called only by ``sim.handleVisionSensor``, never during a pass."""
+        raise EngineError(f"the {self.engine_name} engine cannot render images (vision sensors "
+                          f"need the pybullet engine).")
 
     # --- bodies of created shapes (engines with ``supports_created_shapes``) ------------------
     def spawn_body(self, shape: Created, pose: tuple[list[float], list[float]]) -> int:

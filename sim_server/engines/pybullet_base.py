@@ -26,12 +26,17 @@ Semantics (CoppeliaSim's conventions: SI units, radians, world frame z up, quate
   mass 0 (fixed) when static, no damping, never asleep, colliding with nothing unless respondable.
   They are made after ``start()``'s snapshot and removed before ``stop()`` restores it, so a scene
   that never had one runs exactly as before.
+* Vision sensors (``add_vision_sensor``; docs/protocol.md, Vision sensors) are drawn by pybullet's
+  TinyRenderer, on the CPU (no display, no OpenGL), and only when ``sim.handleVisionSensor`` asks:
+  a pass never renders. A sensor is no pybullet body, so it changes nothing in the physics.
 """
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
 from typing import Sequence
+
+import numpy as np
 
 from .base import (
     JOINT_PRISMATIC,
@@ -45,6 +50,7 @@ from .base import (
 )
 from .created import PRIMITIVE_CUBOID, PRIMITIVE_SPHEROID, Created
 from .pybullet_import import import_pybullet
+from .vision import BACKGROUND, VisionSensor, make_sensor
 
 p = import_pybullet()
 
@@ -151,6 +157,16 @@ class PybulletEngine(Engine):
             )
         else:
             self._apply_motor(entry)
+        return handle
+
+    def add_vision_sensor(self, alias: str, eye: Sequence[float], target: Sequence[float],
+                          resolution: tuple[int, int], perspective_angle_deg: float) -> int:
+        """Register a vision sensor under the world at ``eye`` looking at ``target``; returns its
+        handle. No pybullet body: the entry's body is -1."""
+        handle = len(self._entries)
+        sensor = make_sensor(handle, alias, eye, target, resolution, perspective_angle_deg)
+        self._register(_Entry(sensor.obj, -1, -1))
+        self.vision_sensors[handle] = sensor
         return handle
 
     def _register(self, entry: _Entry) -> None:
@@ -340,6 +356,9 @@ class PybulletEngine(Engine):
     def get_object_pose(self, handle: int) -> tuple[list[float], list[float]]:
         """World pose of the shape's reported frame (link frame composed with its offset)."""
         e = self._entry(handle)
+        if handle in self.vision_sensors:
+            sensor = self.vision_sensors[handle]
+            return list(sensor.position), list(sensor.quaternion)
         if e.obj.object_type == OBJECT_JOINT:
             # As in CoppeliaSim, a joint's frame is fixed to its parent (zero displacement):
             # the parent's COM frame composed with pybullet's parent-to-joint frame.
@@ -408,6 +427,25 @@ class PybulletEngine(Engine):
             p.applyExternalForce(body, -1, force, com, p.WORLD_FRAME, physicsClientId=self.client)
         if any(torque):
             p.applyExternalTorque(body, -1, torque, p.WORLD_FRAME, physicsClientId=self.client)
+
+    # --- vision sensors -----------------------------------------------------------------------
+    def render_vision_sensor(self, sensor: VisionSensor) -> np.ndarray:
+        """TinyRenderer's picture (CPU only), RGB uint8, bottom row first (CoppeliaSim's order)."""
+        w, h = sensor.resolution
+        eye, target, up = sensor.view()
+        view = p.computeViewMatrix(eye, target, up, physicsClientId=self.client)
+        proj = p.computeProjectionMatrixFOV(sensor.vertical_fov_deg(), w / h, sensor.near,
+                                            sensor.far, physicsClientId=self.client)
+        _, _, rgba, depth, _ = p.getCameraImage(
+            w, h, view, proj, renderer=p.ER_TINY_RENDERER, flags=p.ER_NO_SEGMENTATION_MASK,
+            lightDirection=[-2.0, -3.0, 4.0], physicsClientId=self.client)
+        rgb = np.asarray(rgba, dtype=np.uint8).reshape(h, w, 4)[:, :, :3].copy()
+        # TinyRenderer clears to white; where nothing was drawn (depth at the far plane) a sky
+        # colour tells white objects from the void.
+        empty = np.asarray(depth, dtype=np.float32).reshape(h, w) >= 1.0 - 1e-7
+        rgb[empty] = [int(255 * c) for c in BACKGROUND]
+        sensor.renders += 1
+        return np.ascontiguousarray(rgb[::-1])
 
     # --- the scene's own shapes: mass and flags ----------------------------------------------
     def shape_mass(self, handle: int) -> float:

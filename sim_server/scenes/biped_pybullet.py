@@ -58,6 +58,11 @@ Script functions (``sim.callScriptFunction('name@Robot', ...)``):
   points (world m) and their total normal force (N), straight from pybullet's contact solver.
   For tests: an independent check of the ZMP of Eqs. (1)–(4).
 * ``getCenterOfMass@Robot()`` -> [x, y, z]: the robot's centre of mass (world, m). For tests.
+
+Camera (alias ``Camera``, a vision sensor: docs/protocol.md, Vision sensors): from the robot's
+right side (−y), 4.5 m away at hip-to-shoulder height, portrait 240×320, framing the robot, the
+pendulum's pivot and the ball's last 0.9 m of swing, forward (+x) to the right, as the paper's
+Figures 8 and 12. The links are coloured for it; colours are visual only.
 """
 from __future__ import annotations
 
@@ -82,6 +87,12 @@ LEG_MAX_TORQUE = 3000.0  # N·m: stiff enough that the legs do not visibly yield
 FRICTION = 1.0  # sole–ground Coulomb coefficient (rubber on floor); no slip in this task
 WAIST_POSITION_GAIN = 10.0  # 1/s: removes creep within ~0.1 s, far below the 100 Hz pass rate
 SOLVER_ITERATIONS = 50  # contact accuracy: the CoP check and the 2 % weight test need it
+CAMERA_VIEW = {"eye": (-0.3, -4.5, 1.05), "target": (-0.3, 0.0, 1.05),
+               "resolution": (240, 320), "perspective_angle_deg": 28.0}
+# Colours (RGBA) of the camera's picture, by URDF link name prefix; visual only.
+LINK_COLOURS = (("torso", (0.85, 0.85, 0.88, 1.0)), ("pelvis", (0.30, 0.32, 0.38, 1.0)),
+                ("thigh", (0.85, 0.85, 0.88, 1.0)), ("shank", (0.85, 0.85, 0.88, 1.0)),
+                ("ankle", (0.30, 0.32, 0.38, 1.0)), ("sole", (0.75, 0.20, 0.15, 1.0)))
 
 DEFAULT_PARAMETERS = {
     "ball_mass": 3.25,  # kg
@@ -174,6 +185,21 @@ class PybulletBiped(PybulletEngine):
             for s, h in self.sensors.items()
         }
         self._apply_ball()
+        self._paint()
+        self.camera = self.add_vision_sensor("Camera", **CAMERA_VIEW)
+
+    def _paint(self) -> None:
+        """Colours for the camera: light body, dark pelvis and ankles, red soles, an iron ball."""
+        cid = self.client
+        for link in range(-1, p.getNumJoints(self.body, physicsClientId=cid)):
+            name = ("pelvis" if link < 0 else
+                    p.getJointInfo(self.body, link, physicsClientId=cid)[12].decode().lower())
+            for prefix, rgba in LINK_COLOURS:
+                if prefix in name:
+                    p.changeVisualShape(self.body, link, rgbaColor=rgba, physicsClientId=cid)
+                    break
+        p.changeVisualShape(self.pend, 0, rgbaColor=(0.2, 0.2, 0.2, 1.0), physicsClientId=cid)
+        p.changeVisualShape(self.pend, 1, rgbaColor=(0.25, 0.25, 0.28, 1.0), physicsClientId=cid)
 
     # --- parameters -------------------------------------------------------------------------
     def _apply_ball(self) -> None:

@@ -2,7 +2,9 @@
 
 Objects (handles in this order, parents before children):
 ``pivot`` (revolute, ground→table, θ rad, > 0 tilts the top towards +x), ``Table`` (shape),
-``slider`` (prismatic, table→cart, x m along the top, 0 at its middle), ``Cart`` (shape).
+``slider`` (prismatic, table→cart, x m along the top, 0 at its middle), ``Cart`` (shape),
+``Camera`` (vision sensor under the world, framing the cart-table from the side: docs/protocol.md,
+Vision sensors).
 
 Reported frames (world, z up, pivot at the origin): ``Table`` = the middle of the top, at z_c along
 the table's axis; ``Cart`` = the cart's point mass; ``pivot`` = the origin, fixed to the ground;
@@ -19,20 +21,27 @@ from ..engines.base import (
     JOINT_REVOLUTE,
     OBJECT_JOINT,
     OBJECT_SHAPE,
+    OBJECT_VISION_SENSOR,
     EngineError,
     SceneObject,
     ScriptFunction,
 )
 from .cart_table_params import CartTableParams
 
-PIVOT, TABLE, SLIDER, CART = 0, 1, 2, 3
+PIVOT, TABLE, SLIDER, CART, CAMERA = 0, 1, 2, 3, 4
 
 OBJECTS = (
     SceneObject(PIVOT, "pivot", OBJECT_JOINT, -1, JOINT_REVOLUTE),
     SceneObject(TABLE, "Table", OBJECT_SHAPE, PIVOT),
     SceneObject(SLIDER, "slider", OBJECT_JOINT, TABLE, JOINT_PRISMATIC),
     SceneObject(CART, "Cart", OBJECT_SHAPE, SLIDER),
+    SceneObject(CAMERA, "Camera", OBJECT_VISION_SENSOR, -1),
 )
+
+# The camera, seen from -y: the pivot at the bottom middle, the 2 m top (±1 m, at 0.8 m) across
+# the picture with room for a 15° tilt, +x (the top's forward tilt) to the right.
+CAMERA_VIEW = {"eye": (0.0, -4.2, 0.65), "target": (0.0, 0.0, 0.65),
+               "resolution": (320, 240), "perspective_angle_deg": 38.0}
 
 
 def tilt_quaternion(theta: float) -> list[float]:

@@ -8,6 +8,10 @@ default 0.04 would add drag the reference does not have). The rolling resistance
 own joint damping on the slider, which adds -c·q̇ (velocity at the substep's start) before every
 step: bit-identical to adding it to the slider force by hand, one pybullet call cheaper.
 
+Visual shapes (a floor block, the table's leg and top, the cart) exist only for the ``Camera``
+(docs/protocol.md, Vision sensors): pybullet's dynamics never read visual shapes, so the
+physics is the same with or without them (bit for bit; checked when they were added).
+
 Accuracy: pybullet integrates with semi-implicit Euler, whose error is first order in the substep;
 ``substeps`` is chosen so that 1 s from 1° agrees with the reference within the tolerance stated
 in tests/test_cart_table_engines.py.
@@ -17,7 +21,7 @@ from __future__ import annotations
 from ..engines.base import SignalStore
 from ..engines.pybullet_base import FORCE, PASSIVE, PybulletEngine
 from ..engines.pybullet_import import import_pybullet
-from .cart_table_common import CartTableScripts
+from .cart_table_common import CAMERA_VIEW, CartTableScripts
 from .cart_table_params import DEFAULT_PARAMS, CartTableParams
 
 p = import_pybullet()
@@ -40,14 +44,15 @@ class PybulletCartTable(CartTableScripts, PybulletEngine):
         prm, cid = self.params, self.client
         p.setGravity(0.0, 0.0, -prm.gravity, physicsClientId=cid)
         identity = [0.0, 0.0, 0.0, 1.0]
+        floor, table_visual, cart_visual = self._visuals()
         body = p.createMultiBody(
             baseMass=0.0,  # fixed base: the ground the pivot is on
             baseCollisionShapeIndex=-1,
-            baseVisualShapeIndex=-1,
+            baseVisualShapeIndex=floor,
             basePosition=[0.0, 0.0, 0.0],
             linkMasses=[prm.table_mass, prm.cart_mass],
             linkCollisionShapeIndices=[-1, -1],
-            linkVisualShapeIndices=[-1, -1],
+            linkVisualShapeIndices=[table_visual, cart_visual],
             # Link frames: the table's at the pivot, the cart's at the top's middle (x = 0).
             linkPositions=[[0.0, 0.0, 0.0], [0.0, 0.0, prm.z_c]],
             linkOrientations=[identity, identity],
@@ -74,3 +79,20 @@ class PybulletCartTable(CartTableScripts, PybulletEngine):
         table = self.add_shape("Table", body, 0, parent=pivot, offset=([0.0, 0.0, prm.z_c], identity))
         slider = self.add_joint("slider", body, 1, parent=table, mode=FORCE, force_limit=prm.force_limit)
         self.add_shape("Cart", body, 1, parent=slider)
+        self.add_vision_sensor("Camera", **CAMERA_VIEW)
+
+    def _visuals(self) -> tuple[int, int, int]:
+        """Visual shapes (for the camera only) of the floor, the table (leg and top) and the
+        cart, in their links' frames: the table's at the pivot, the cart's at its point mass."""
+        prm, cid = self.params, self.client
+        floor = p.createVisualShape(p.GEOM_BOX, halfExtents=[1.6, 0.6, 0.02],
+                                    visualFramePosition=[0.0, 0.0, -0.02],
+                                    rgbaColor=[0.55, 0.55, 0.52, 1.0], physicsClientId=cid)
+        table = p.createVisualShapeArray(
+            shapeTypes=[p.GEOM_BOX, p.GEOM_BOX],
+            halfExtents=[[0.025, 0.025, 0.5 * prm.z_c - 0.04], [0.5 * prm.top_length, 0.15, 0.02]],
+            visualFramePositions=[[0.0, 0.0, 0.5 * prm.z_c - 0.04], [0.0, 0.0, prm.z_c - 0.07]],
+            rgbaColors=[[0.45, 0.30, 0.18, 1.0], [0.62, 0.42, 0.25, 1.0]], physicsClientId=cid)
+        cart = p.createVisualShape(p.GEOM_BOX, halfExtents=[0.1, 0.1, 0.05],
+                                   rgbaColor=[0.15, 0.35, 0.75, 1.0], physicsClientId=cid)
+        return floor, table, cart

@@ -24,7 +24,10 @@ import math
 from typing import Sequence
 
 from ..engines.base import Engine, EngineError, SceneObject, SignalStore
+from ..engines.vision import make_sensor
 from .cart_table_common import (
+    CAMERA,
+    CAMERA_VIEW,
     CART,
     OBJECTS,
     PIVOT,
@@ -54,6 +57,9 @@ class ReferenceCartTable(CartTableScripts, Engine):
         # World wrenches for the next pass: handle -> (fx, fz, torque_y); other components are
         # taken by the joints, which only allow motion in the x-z plane.
         self._pending: dict[int, list[float]] = {}
+        # Listed like the pybullet scene's camera, so both engines hold the same objects; this
+        # engine cannot draw, and sim.handleVisionSensor says so (Engine.render_vision_sensor).
+        self.vision_sensors[CAMERA] = make_sensor(CAMERA, "Camera", **CAMERA_VIEW)
 
     # --- scene description -----------------------------------------------------------------
     def objects(self) -> list[SceneObject]:
@@ -86,7 +92,7 @@ class ReferenceCartTable(CartTableScripts, Engine):
             return 0
         if handle == SLIDER:
             return 2
-        if handle in (TABLE, CART):
+        if handle in (TABLE, CART, CAMERA):
             raise EngineError("object is not a joint.")
         raise EngineError("object does not exist.")
 
@@ -129,6 +135,9 @@ class ReferenceCartTable(CartTableScripts, Engine):
             return point_on_table(theta, 0.0, z_c), tilt_quaternion(theta)
         if handle == CART:
             return point_on_table(theta, x, z_c), tilt_quaternion(theta)
+        if handle == CAMERA:
+            sensor = self.vision_sensors[CAMERA]
+            return list(sensor.position), list(sensor.quaternion)
         raise EngineError("object does not exist.")
 
     def get_object_velocity(self, handle: int) -> tuple[list[float], list[float]]:
