@@ -59,6 +59,9 @@ class Study:
     variants: tuple[Variant, ...] = field(default_factory=tuple)
 
 
+SAC_VALUES = {"lr_actor": 3.0e-4, "lr_critic": 3.0e-4, "gamma": 0.99, "tau": 0.005,
+              "batch_size": 256, "buffer_size": 1000000, "learn_start": 100, "noise_sigma": 0.1}
+
 STUDIES = {
     # DDPG from Table 1, one change at a time toward what works for TD3/SAC/SB3 (issue 14).
     "ddpg-biped": Study("biped", "ddpg", (1, 2, 3), (
@@ -77,6 +80,12 @@ STUDIES = {
                 "a penalty on the actor's pre-activation (keeps tanh off its flat ends; docs/results.md)"),
         Variant("gamma-0.99+batch-256", {"gamma": 0.99, "batch_size": 256},
                 "the two changes that bring DDPG closest to SAC's defaults"),
+        # every value SAC learns with (hyperparams/biped/sac.yaml) that DDPG has, the network
+        # sizes aside: what is left between the two is the deterministic actor and its noise
+        Variant("sac-values", SAC_VALUES, "SAC's values where DDPG has them (lr, gamma, tau, "
+                "batch, buffer, learning start; noise 0.1)"),
+        Variant("sac-values+saturation-penalty", {**SAC_VALUES, "preactivation_penalty": 1.0},
+                "SAC's values and the penalty on the actor's pre-activation"),
     )),
     # SAC on the biped: the SAC paper's values (raw reward), then one change at a time; the
     # shipped file (hyperparams/biped/sac.yaml) is the change that worked: rewards x0.1.
