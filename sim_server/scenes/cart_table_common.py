@@ -37,6 +37,9 @@ OBJECTS = (
     SceneObject(CART, "Cart", OBJECT_SHAPE, SLIDER),
     SceneObject(CAMERA, "Camera", OBJECT_VISION_SENSOR, -1),
 )
+# What a copy of the scene holds in a server with several instances (docs/protocol.md, Instances
+# and batches): the physical objects only; the one camera belongs to the single-instance scene.
+INSTANCE_OBJECTS = OBJECTS[:4]
 
 # The camera, seen from -y: the pivot at the bottom middle, the 2 m top (±1 m, at 0.8 m) across
 # the picture with room for a 15° tilt, +x (the top's forward tilt) to the right.

@@ -35,11 +35,11 @@ import numpy as np
 from ..engines.base import Engine, EngineError, SceneObject, ScriptFunction, SignalStore
 from ..packing import instance_indices, pack_doubles, unpack_doubles
 from .cart_table_common import (
-    CART, OBJECTS, PIVOT, SLIDER, TABLE, clip_force, point_on_table, tilt_quaternion,
+    CART, INSTANCE_OBJECTS, PIVOT, SLIDER, TABLE, clip_force, point_on_table, tilt_quaternion,
 )
 from .cart_table_params import DEFAULT_PARAMS, CartTableParams
 
-PER_INSTANCE = len(OBJECTS)  # objects per instance: pivot, Table, slider, Cart
+PER_INSTANCE = len(INSTANCE_OBJECTS)  # objects per instance: pivot, Table, slider, Cart
 
 
 class CartTableInstances(Engine):
@@ -69,7 +69,7 @@ class CartTableInstances(Engine):
         out = []
         for k in range(self.n):
             base = PER_INSTANCE * k
-            for o in OBJECTS:
+            for o in INSTANCE_OBJECTS:
                 parent = -1 if o.parent < 0 else base + o.parent
                 out.append(SceneObject(base + o.handle, o.alias, o.object_type, parent, o.joint_type))
         return out
