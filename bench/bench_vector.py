@@ -6,15 +6,23 @@
   in-process (``sim_server.local.LocalClient``: no wire at all). Both engines.
 - per call: raw pyzmq round trip, ``sim.getSimulationTime``, ``sim.step`` and the same pass
   in-process (reference engine, one instance).
+- biped env steps/s: one ``BipedEnv`` over the wire against ``BipedVectorEnv`` with 16 instances
+  in one server (no ball, waist locked: the robots stand; resets untimed).
+- fall probability, locked waist: ``run_impact`` one episode at a time against
+  ``run_impacts_batched`` on 16 instances, over every 4th impact of the sweep (28; ``--full``:
+  all 112), wall time including the batched path's server start; the rows must be equal.
 Every env steps with the same random forces (±5 N: the tables fall and autoreset now and then).
 Rounds are interleaved; medians are printed.
 """
 from __future__ import annotations
 
+import os
+import resource
 import statistics
 import subprocess
 import sys
 import time
+from typing import Any
 
 import cbor2
 import gymnasium as gym
@@ -22,8 +30,9 @@ import numpy as np
 import zmq
 
 from bench.bench_protocol import ECHO, _time_per_call
+from client.envs.biped import BipedEnv
 from client.envs.cart_table import CartTableEnv
-from client.envs.vector import CartTableVectorEnv, make_cart_table_vector_env
+from client.envs.vector import BipedVectorEnv, CartTableVectorEnv, make_cart_table_vector_env
 from client.transport import RemoteApiClient, SimServerProcess
 from sim_server.catalogue import create_engine
 
@@ -123,7 +132,83 @@ def measure_calls(rounds: int = 5, n: int = 500) -> dict[str, float]:
     return {k: statistics.median(v) for k, v in samples.items()}
 
 
+BIPED_N = 16
+BIPED_TARGET = 5.0  # × the single env over the wire
+FALL_TARGET = 4.0  # × one episode at a time
+
+
+def _server_cpu_s(env) -> float:
+    """CPU seconds used so far by an env's embedded server process."""
+    with open(f"/proc/{env.connection.server_pid}/stat") as f:
+        fields = f.read().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")  # utime + stime
+
+
+def _children_cpu_s() -> float:
+    r = resource.getrusage(resource.RUSAGE_CHILDREN)  # servers started and reaped meanwhile
+    return r.ru_utime + r.ru_stime
+
+
+def measure_biped(rounds: int = 3, steps: int = 100) -> dict[str, float]:
+    """Biped env steps/s (medians of interleaved rounds) and CPU ms (client + server) per
+    sub-env step: one env, and 16 sub-envs in one server. On a loaded machine the wall-clock
+    ratio understates the batch: the scheduler runs a server that sleeps between short requests
+    promptly, and preempts one that computes 16 passes per request (bench_biped says the same
+    of in-process against the wire); CPU time per step barely depends on the load."""
+    single = BipedEnv(max_episode_steps=100_000, ball_mass=0.0)
+    vec = BipedVectorEnv(BIPED_N, max_episode_steps=100_000, ball_mass=0.0)
+    samples: dict[str, list[float]] = {"single": [], "vector": [], "single cpu": [],
+                                       "vector cpu": []}
+    try:
+        single.reset(seed=0)  # untimed: a reset without a ball waits 2 s of simulated time
+        vec.reset(seed=0)
+        zero1, zero16 = np.zeros(1, np.float32), np.zeros((BIPED_N, 1), np.float32)
+        for _ in range(rounds):
+            t0, c0, s0 = time.perf_counter(), time.process_time(), _server_cpu_s(single)
+            for _ in range(steps):
+                single.step(zero1)
+            samples["single"].append(steps / (time.perf_counter() - t0))
+            samples["single cpu"].append(
+                (time.process_time() - c0 + _server_cpu_s(single) - s0) / steps * 1e3)
+            n = (steps // 4) * BIPED_N
+            t0, c0, s0 = time.perf_counter(), time.process_time(), _server_cpu_s(vec)
+            for _ in range(steps // 4):
+                vec.step(zero16)
+            samples["vector"].append(n / (time.perf_counter() - t0))
+            samples["vector cpu"].append(
+                (time.process_time() - c0 + _server_cpu_s(vec) - s0) / n * 1e3)
+    finally:
+        single.close()
+        vec.close()
+    return {k: statistics.median(v) for k, v in samples.items()}
+
+
+def measure_fall_probability(full: bool = False) -> dict[str, Any]:
+    """Wall and CPU seconds (client + servers) of the locked waist's impacts, one episode at a
+    time and batched (its server's start included), and whether their rows are equal."""
+    from client.controllers import LockedWaist
+    from reproduction import fall_probability as fp
+
+    impacts = fp.sweep() if full else fp.sweep()[::4]
+    policy = {"locked": [("", LockedWaist())]}
+    env = BipedEnv()
+    try:
+        t0, c0, s0 = time.perf_counter(), time.process_time(), _server_cpu_s(env)
+        one = fp.evaluate(policy, impacts, env, progress=False)
+        out = {"one wall": time.perf_counter() - t0,
+               "one cpu": time.process_time() - c0 + _server_cpu_s(env) - s0}
+        t0, c0, k0 = time.perf_counter(), time.process_time(), _children_cpu_s()
+        batched = fp.evaluate(policy, impacts, env, progress=False, batch=BIPED_N)
+        out.update({"batched wall": time.perf_counter() - t0,
+                    "batched cpu": time.process_time() - c0 + _children_cpu_s() - k0})
+    finally:
+        env.close()
+    out.update(equal=one == batched, impacts=len(impacts))
+    return out
+
+
 def main() -> None:
+    full = "--full" in sys.argv[1:]
     res = measure_envs()
     print("\n== vector envs: cart-table env steps/s (medians; ratios against the single env over "
           "the wire of the same engine) ==")
@@ -150,8 +235,25 @@ def main() -> None:
           f"{'OK' if added <= 30 else 'MISSED'}")
     print(f"  sim.step = raw + pass + {step_added:.1f} µs (target ≤ +30): "
           f"{'OK' if step_added <= 30 else 'MISSED'}")
-    print("  biped, 16 instances: not built yet (the biped scene has one instance per server)")
-    print("  make fall-probability in parallel: not built yet (evaluates one episode at a time)")
+    biped = measure_biped()
+    ratio = biped["vector"] / biped["single"]
+    cpu_ratio = biped["single cpu"] / biped["vector cpu"]
+    print(f"\n== biped env steps/s (medians; no ball, waist locked), CPU ms per sub-env step ==")
+    print(f"  single BipedEnv over the wire             {biped['single']:8,.0f} /s  "
+          f"{biped['single cpu']:5.2f} ms CPU")
+    print(f"  BipedVectorEnv, {BIPED_N} instances, 1 server  {biped['vector']:8,.0f} /s  "
+          f"{biped['vector cpu']:5.2f} ms CPU")
+    print(f"  wall {ratio:.1f}×, CPU {cpu_ratio:.1f}× (target ≥ {BIPED_TARGET:g}×): "
+          f"{'OK' if ratio >= BIPED_TARGET else 'MISSED'}")
+    fall = measure_fall_probability(full)
+    wall, cpu = fall["one wall"] / fall["batched wall"], fall["one cpu"] / fall["batched cpu"]
+    print(f"\n== fall probability, locked waist, {fall['impacts']} impacts ==")
+    print(f"  one episode at a time {fall['one wall']:7.1f} s wall, {fall['one cpu']:6.1f} s CPU")
+    print(f"  batched, {BIPED_N} instances   {fall['batched wall']:7.1f} s wall, "
+          f"{fall['batched cpu']:6.1f} s CPU")
+    print(f"  wall {wall:.1f}×, CPU {cpu:.1f}× (target ≥ {FALL_TARGET:g}×): "
+          f"{'OK' if wall >= FALL_TARGET else 'MISSED'}; rows equal: {fall['equal']}")
+    print(f"  load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
 
 
 if __name__ == "__main__":

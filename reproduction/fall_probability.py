@@ -12,7 +12,10 @@ any waist strategy can do, and the sweep runs a little past it. ``--smoke``: 4 i
 4.7 kg at 0° and 30°), for CI.
 
 Each impact is one ``BipedEnv`` episode over the real server: the ball strikes, the strategy acts
-for 3 s (300 steps); a fall is the env's termination (pelvis lean beyond 15°).
+for 3 s (300 steps); a fall is the env's termination (pelvis lean beyond 15°). By default 16
+impacts run at a time, on the instances of one server (``client.envs.vector.BipedVectorEnv``,
+whose sub-envs equal ``BipedEnv`` bit for bit: the rows are the same; ``--instances N``);
+``--no-batch`` runs one episode at a time, as before.
 
 Saved = no fall within the 3 s AND the feet stayed planted: the largest foot slide of the
 episode (``BipedEnv``'s ``info["foot_slide"]``: horizontal displacement of either foot sensor
@@ -50,6 +53,7 @@ import numpy as np
 
 from client.controllers import LockedWaist, ModelZmpController, ZmpFeedback
 from client.envs.biped import BipedEnv
+from client.envs.vector import BipedVectorEnv
 from client.rollout import Policy, agent_policy, run_episode
 from client.run_dir import load_agent
 from client.tasks import TASKS
@@ -100,35 +104,121 @@ def run_impact(env: BipedEnv, policy: Policy, mass: float, angle: float) -> dict
 
     episode = run_episode(env, policy, options={"ball_mass": mass, "release_angle_deg": angle},
                           on_step=track)
-    hit_info = episode.reset_info
-    max_tilt = max(hit_info["tilt"], peak["tilt"])
-    max_slide = max(hit_info["foot_slide"], peak["foot_slide"])
-    fallen = episode.terminated
+    return _impact_row(mass, angle, episode.reset_info, peak["tilt"], peak["foot_slide"],
+                       episode.terminated, episode.steps)
+
+
+def _impact_row(mass: float, angle: float, reset_info: dict, peak_tilt: float,
+                peak_slide: float, fallen: bool, steps: int) -> dict:
+    """One impact's row, from what its episode's reset and steps reported (as ``run_impact``)."""
+    max_tilt = max(reset_info["tilt"], peak_tilt)
+    max_slide = max(reset_info["foot_slide"], peak_slide)
     return {"ball_mass": mass, "release_angle_deg": angle,
-            "hit_speed": hit_info["hit_speed"], "impact_momentum": hit_info["impact_momentum"],
-            "fallen": int(fallen), "steps": episode.steps, "max_tilt_deg": math.degrees(max_tilt),
+            "hit_speed": reset_info["hit_speed"], "impact_momentum": reset_info["impact_momentum"],
+            "fallen": int(fallen), "steps": steps, "max_tilt_deg": math.degrees(max_tilt),
             "max_foot_slide_m": max_slide,
             "not_saved": int(fallen or max_slide >= SLIDE_THRESHOLD_M)}
 
 
+def run_impacts_batched(vec: BipedVectorEnv, policy: Policy,
+                        impacts: list[tuple[float, float]]) -> list[dict]:
+    """``run_impact`` of every impact, ``vec.num_envs`` episodes at a time in one server: each
+    sub-env takes the next impact as soon as its episode ends (a partial reset, one round trip
+    for all that ended in the same step), and is held once none is left. The policy acts on each
+    sub-env's observation and info, one call per sub-env and step, as in ``run_episode``; rows
+    in the order of ``impacts``, equal to ``run_impact``'s (tests/test_vector.py, test_biped.py)."""
+    n = vec.num_envs
+    rows: list[dict | None] = [None] * len(impacts)
+    slot: list[dict | None] = [None] * n  # the episode each sub-env runs
+    queue = list(range(len(impacts)))
+    obs = np.zeros((n, 4), np.float32)
+    infos: list[dict] = [{} for _ in range(n)]
+
+    def start(free: list[int]) -> None:
+        mask = np.zeros(n, dtype=bool)
+        masses, angles = np.zeros(n), np.zeros(n)
+        for i in free:
+            if not queue:
+                break
+            j = queue.pop(0)
+            mask[i] = True
+            masses[i], angles[i] = impacts[j]
+            slot[i] = {"impact": j, "tilt": 0.0, "slide": 0.0, "steps": 0}
+        if mask.any():
+            o, batch = vec.reset(options={"reset_mask": mask, "ball_mass": masses,
+                                          "release_angle_deg": angles})
+            for i in np.flatnonzero(mask):
+                obs[i] = o[i]
+                infos[i] = BipedVectorEnv.sub_info(batch, int(i))
+                slot[i]["reset_info"] = infos[i]
+        vec.hold(np.array([s is None for s in slot]))
+
+    start(list(range(n)))
+    actions = np.zeros((n, 1))
+    while any(s is not None for s in slot):
+        for i in range(n):
+            if slot[i] is not None:
+                actions[i] = policy(obs[i], infos[i])
+        o, _, terminated, truncated, batch = vec.step(actions)
+        ended = []
+        for i in range(n):
+            ep = slot[i]
+            if ep is None:
+                continue
+            obs[i] = o[i]
+            infos[i] = BipedVectorEnv.sub_info(batch, i)
+            ep["steps"] += 1
+            ep["tilt"] = max(ep["tilt"], infos[i]["tilt"])
+            ep["slide"] = max(ep["slide"], infos[i]["foot_slide"])
+            if terminated[i] or truncated[i]:
+                mass, angle = impacts[ep["impact"]]
+                rows[ep["impact"]] = _impact_row(mass, angle, ep["reset_info"], ep["tilt"],
+                                                 ep["slide"], bool(terminated[i]), ep["steps"])
+                slot[i] = None
+                ended.append(i)
+        if ended:
+            start(ended)
+    return rows  # type: ignore[return-value]
+
+
 def evaluate(policies: dict[str, list[tuple[str, Policy]]], impacts: list[tuple[float, float]],
-             env: BipedEnv, progress: bool = True) -> list[dict]:
+             env: BipedEnv, progress: bool = True, batch: int = 0,
+             sim: str | None = None) -> list[dict]:
     """Every impact for every (strategy, checkpoint): a trained agent's strategy pools its runs'
-    checkpoints (e.g. the five seeds of Figure 13), a controller has one entry (checkpoint '')."""
+    checkpoints (e.g. the five seeds of Figure 13), a controller has one entry (checkpoint '').
+    ``batch`` > 0: the impacts run ``batch`` at a time on the instances of one server
+    (``run_impacts_batched``; ``sim``: a server started with ``--instances``, else an embedded
+    one; a ``sim`` without enough instances falls back, saying so); 0: one episode at a time on
+    ``env`` (``run_impact``)."""
     rows = []
-    for name, entries in policies.items():
-        for checkpoint, policy in entries:
-            t0 = time.perf_counter()
-            mine = []
-            for mass, angle in impacts:
-                mine.append({"strategy": name, "checkpoint": checkpoint,
-                             **run_impact(env, policy, mass, angle)})
-            rows += mine
-            if progress:
-                falls, lost = sum(r["fallen"] for r in mine), sum(r["not_saved"] for r in mine)
-                label = f"{name} ({checkpoint})" if checkpoint else name
-                print(f"fall-probability: {label}: {falls}/{len(impacts)} falls, {lost}/{len(impacts)} "
-                      f"not saved ({time.perf_counter() - t0:.1f} s)", file=sys.stderr)
+    vec = None
+    if batch > 0:
+        try:
+            vec = BipedVectorEnv(min(batch, len(impacts)), sim=sim)
+        except ValueError as exc:  # --sim names a one-instance server (or one with too few)
+            if sim is None:
+                raise
+            print(f"fall-probability: {exc}; evaluating one episode at a time", file=sys.stderr)
+    try:
+        for name, entries in policies.items():
+            for checkpoint, policy in entries:
+                t0 = time.perf_counter()
+                if vec is not None:
+                    mine = [{"strategy": name, "checkpoint": checkpoint, **r}
+                            for r in run_impacts_batched(vec, policy, impacts)]
+                else:
+                    mine = [{"strategy": name, "checkpoint": checkpoint,
+                             **run_impact(env, policy, mass, angle)} for mass, angle in impacts]
+                rows += mine
+                if progress:
+                    falls, lost = sum(r["fallen"] for r in mine), sum(r["not_saved"] for r in mine)
+                    label = f"{name} ({checkpoint})" if checkpoint else name
+                    print(f"fall-probability: {label}: {falls}/{len(impacts)} falls, "
+                          f"{lost}/{len(impacts)} not saved ({time.perf_counter() - t0:.1f} s)",
+                          file=sys.stderr)
+    finally:
+        if vec is not None:
+            vec.close()
     return rows
 
 
@@ -432,6 +522,11 @@ def main(argv: list[str] | None = None) -> int:
                     help="SAC runs trained on impacts drawn over the sweep's range "
                          "(env options ball_mass_range, release_angle_range; pooled)")
     ap.add_argument("--sim", metavar="tcp://HOST:PORT", help="a running sim server (default: start one)")
+    ap.add_argument("--instances", type=int, default=16, metavar="N",
+                    help="impacts evaluated at once, on N instances of one server (default 16; "
+                    "with --sim, that server must hold them: sim-server --scene biped --instances N)")
+    ap.add_argument("--no-batch", action="store_true",
+                    help="one episode at a time over a one-instance server (the old path)")
     ap.add_argument("--out", default="results", help="output directory (default: results)")
     ap.add_argument("--executor", default=os.environ.get("EXECUTOR") or "local",
                     choices=["local", "ray"], help="ray: each strategy and checkpoint one Ray task "
@@ -461,7 +556,8 @@ def main(argv: list[str] | None = None) -> int:
                 policies[name] = loaded
             else:
                 skipped.append(name)
-        rows = evaluate(policies, sweep(args.smoke), env)
+        rows = evaluate(policies, sweep(args.smoke), env,
+                        batch=0 if args.no_batch else args.instances, sim=args.sim)
     finally:
         env.close()
     report = write_report(rows, Path(args.out), args.smoke, skipped)

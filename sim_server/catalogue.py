@@ -30,10 +30,15 @@ INSTANCE_SCENES: dict[str, dict[str, str]] = {
         "pybullet": "sim_server.scenes.cart_table_instances_pybullet:PybulletCartTableInstances",
         "reference": "sim_server.scenes.cart_table_instances:ReferenceCartTableInstances",
     },
+    "biped": {
+        "pybullet": "sim_server.scenes.biped_instances:PybulletBipedInstances",
+    },
 }
-# Resident memory per instance (MiB), measured on 64 instances: a pybullet DIRECT client costs
-# ~28 MiB and carries 4 instances; a reference instance is a few rows of numbers and objects.
-INSTANCE_MEMORY_MIB: dict[str, float] = {"pybullet": 7.5, "reference": 0.01}
+# Resident memory per instance (MiB), by (scene, engine). Cart-table, measured on 64 instances: a
+# pybullet DIRECT client costs ~28 MiB and carries 4 instances; a reference instance is a few
+# rows of numbers and objects. Biped, measured on 9: one DIRECT client per instance, ~35 MiB.
+INSTANCE_MEMORY_MIB: dict[tuple[str, str], float] = {
+    ("cart_table", "pybullet"): 7.5, ("cart_table", "reference"): 0.01, ("biped", "pybullet"): 35.0}
 MAX_INSTANCES = 100_000  # beyond this, paths (/Table[k]) and object lists get slow, not useful
 
 # engine -> the ``sim.physics_*`` constant ``sim.getInt32Param(sim.intparam_dynamic_engine)``
@@ -81,7 +86,7 @@ def check_instances(engine: str, scene: str, instances: int) -> None:
                          f"--instances must be 1 (several instances: {', '.join(having)})")
     if instances > MAX_INSTANCES:
         raise ValueError(f"--instances {instances} is above the limit of {MAX_INSTANCES}")
-    per = INSTANCE_MEMORY_MIB[engine]
+    per = INSTANCE_MEMORY_MIB[(scene, engine)]
     available = _available_mib()
     # 80 %: the OS, the learner and ZeroMQ's buffers need the rest
     if available is not None and instances * per > 0.8 * available:
@@ -95,12 +100,12 @@ def create_engine(engine: str, scene: str, signals: SignalStore | None = None,
                   instances: int = 1) -> Engine:
     """Build ``engine`` holding ``scene`` (``instances`` copies of it, each independent);
     ValueError names what exists if the pair is unknown or the count does not fit."""
-    if instances != 1:
+    path = SCENES.get(scene, {}).get(engine)
+    if path is not None and instances != 1:
         check_instances(engine, scene, instances)
         module_name, class_name = INSTANCE_SCENES[scene][engine].split(":")
         cls = getattr(importlib.import_module(module_name), class_name)
         return cls(signals=signals, instances=instances)
-    path = SCENES.get(scene, {}).get(engine)
     if path is None:
         pairs = sorted((e, s) for s, engines in SCENES.items() for e in engines)
         raise ValueError(f"engine {engine!r} cannot load scene {scene!r}; available: "

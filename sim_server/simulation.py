@@ -34,6 +34,7 @@ class Simulation:
         self.engine: Engine = create_engine(engine_name, scene, self.signals, instances)
         self.state = STOPPED
         self.dt = float(dt)
+        self.engine.dt = self.dt
         self.t = 0.0
         # Passes since the server started; never reset, so stepping clients' desired_step
         # (docs/protocol.md, Stepping) stays comparable across runs.
@@ -82,6 +83,7 @@ class Simulation:
         if self.state != STOPPED:
             return False
         self.dt = min(max(float(dt), DT_MIN), DT_MAX)
+        self.engine.dt = self.dt
         return True
 
     def load_scene(self, scene: str, instances: int | None = None) -> None:
@@ -92,6 +94,7 @@ class Simulation:
         self.instances = instances
         self.engine.close()
         self.engine = engine
+        self.engine.dt = self.dt
         self.scene = scene
         self.t = 0.0
 

@@ -288,3 +288,15 @@ def test_fall_probability_pools_several_trained_checkpoints(server, tmp_path):
     assert len(rows) == 2 * len(fp.SMOKE_IMPACTS)
     report = (out / "fall-probability.md").read_text()
     assert f"| ddpg | {len(rows)} |" in report and "pools 2 trained checkpoints" in report
+
+
+def test_fall_probability_batched_rows_equal_one_at_a_time(tmp_path):
+    """The default (16 impacts at a time on one server's instances) writes the rows that one
+    episode at a time writes, number for number (the smoke sweep; a few full-sweep impacts and
+    both controllers: tests/test_vector.py)."""
+    from reproduction import fall_probability as fp
+
+    for flag, out in (([], tmp_path / "batched"), (["--no-batch"], tmp_path / "one")):
+        assert fp.main(["--smoke", "--out", str(out), *flag]) == 0
+    assert ((tmp_path / "batched" / "fall-probability.csv").read_text()
+            == (tmp_path / "one" / "fall-probability.csv").read_text())

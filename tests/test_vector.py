@@ -10,7 +10,9 @@ import numpy as np
 import pytest
 
 from client.envs.cart_table import CartTableEnv
-from client.envs.vector import CartTableVectorEnv, MultiServerVectorEnv, make_cart_table_vector_env
+from client.envs.biped import BipedEnv
+from client.envs.vector import (BipedVectorEnv, CartTableVectorEnv, MultiServerVectorEnv,
+                                make_cart_table_vector_env)
 from client.transport import RemoteApiClient, RemoteApiError, SimServerProcess
 
 
@@ -199,7 +201,8 @@ def test_bad_batches_get_err_and_change_nothing(reference64, args, expected):
 @pytest.mark.parametrize("argv, expected", [
     (["--engine", "pybullet", "--instances", "99999"], "at most"),
     (["--engine", "reference", "--instances", "0"], "at least 1"),
-    (["--scene", "biped", "--instances", "4"], "--instances must be 1"),
+    (["--scene", "biped", "--instances", "99999"], "at most"),
+    (["--scene", "biped", "--engine", "reference", "--instances", "4"], "cannot load scene"),
 ])
 def test_instances_that_cannot_be_served_stop_at_start(argv, expected):
     proc = subprocess.run([sys.executable, "-m", "sim_server", "--bind", "tcp://127.0.0.1:0", *argv],
@@ -221,3 +224,160 @@ def test_load_scene_with_a_count(reference64):
         assert c.call("sim.callScriptFunction", ["getInstances@Table", 1]) == 64
     finally:
         c.close()
+
+
+# --- the biped (issue 10, part 2) -----------------------------------------------------------------
+
+@pytest.fixture(scope="module")
+def biped4():
+    with SimServerProcess(scene="biped", engine="pybullet", extra_args=["--instances", "4"]) as srv:
+        yield srv
+
+
+def _assert_info_equal(single: dict, batched: dict, where) -> None:
+    for key, value in single.items():
+        assert batched[key] == value, (where, key, value, batched[key])
+
+
+def test_biped_instances_equal_single_instance_runs_bit_for_bit(biped4):
+    """Each instance, with its own ball and actions (autoresets included, with the env's
+    default ball), equals a one-instance BipedEnv over its own server, bit for bit."""
+    balls = [(3.5, 10.0), (4.7, 30.0), (3.0, 0.0), (0.0, 30.0)]  # the last: no ball, 2 s wait
+    steps, horizon = 110, 50
+    vec = BipedVectorEnv(4, sim=biped4.address, max_episode_steps=horizon)
+    single = BipedEnv(max_episode_steps=horizon)
+    try:
+        assert vec.metadata["autoreset_mode"].value == "NextStep"
+        obs0, info0 = vec.reset(options={"ball_mass": [b[0] for b in balls],
+                                         "release_angle_deg": [b[1] for b in balls]})
+        actions = np.random.default_rng(2).uniform(-3.5, 3.5, (steps, 4, 1)).astype(np.float32)
+        results = [vec.step(actions[s]) for s in range(steps)]
+        ends = 0
+        for k in range(4):
+            o, i = single.reset(options={"ball_mass": balls[k][0],
+                                         "release_angle_deg": balls[k][1]})
+            assert np.array_equal(o, obs0[k])
+            _assert_info_equal(i, BipedVectorEnv.sub_info(info0, k), (k, "reset"))
+            for s, (ro, rr, rte, rtr, rinfo) in enumerate(results):
+                if s > 0 and (results[s - 1][2][k] or results[s - 1][3][k]):
+                    o, i = single.reset()  # the env's default ball, as the autoreset's
+                    assert rr[k] == 0.0 and not rte[k] and not rtr[k]
+                else:
+                    o, r, te, tr, i = single.step(actions[s, k])
+                    assert r == rr[k] and te == rte[k] and tr == rtr[k], (k, s)
+                    ends += te or tr
+                assert np.array_equal(o, ro[k]), (k, s, o, ro[k])
+                _assert_info_equal(i, BipedVectorEnv.sub_info(rinfo, k), (k, s))
+        assert ends >= 4 and info0["hit_time"][3] != info0["hit_time"][3]  # no ball: NaN
+    finally:
+        vec.close()
+        single.close()
+
+
+def test_biped_held_and_reset_instances_leave_the_others_alone(biped4):
+    vec = BipedVectorEnv(4, sim=biped4.address, max_episode_steps=300)
+    try:
+        a = np.random.default_rng(4).uniform(-2, 2, (30, 4, 1)).astype(np.float32)
+        runs = []
+        for disturb in (False, True):
+            vec.hold(None)
+            vec.reset(options={"ball_mass": 4.0, "release_angle_deg": 20.0})
+            out = []
+            for s in range(30):
+                if disturb and s == 5:
+                    vec.hold(np.array([False, True, False, False]))
+                if disturb and s == 12:
+                    vec.reset(options={"reset_mask": np.array([False, False, True, False]),
+                                       "ball_mass": 3.2})
+                out.append(vec.step(a[s]))
+            runs.append(out)
+        for s in range(30):
+            for k in (0, 3):  # neither held nor reset: as if nothing happened to the others
+                assert np.array_equal(runs[0][s][0][k], runs[1][s][0][k])
+        held = [r[0][1] for r in runs[1][5:]]
+        assert all(np.array_equal(h, held[0]) for h in held)
+        assert runs[1][10][4]["_held"][1] and runs[1][10][1][1] == 0.0
+    finally:
+        vec.close()
+
+
+def test_biped_paths_and_instance_zero_functions(biped4):
+    c = RemoteApiClient(biped4.address, timeout_s=30.0)
+    try:
+        sim = c.require("sim")
+        sim.stopSimulation()
+        per = len([h for h in sim.getObjectsInTree(sim.handle_scene, -2, 0)]) // 4
+        assert per == 23
+        pelvis = [sim.getObject(f"/Pelvis[{k}]") for k in range(4)]
+        assert pelvis == [sim.getObject("/Pelvis")] + [pelvis[0] + 23 * k for k in (1, 2, 3)]
+        waist = sim.getObject("/waist")
+        assert [sim.getObject(f"/Pelvis[{k}]/waist") for k in range(4)] == [waist + 23 * k
+                                                                          for k in range(4)]
+        assert sim.getObject("/Pelvis[4]", {"noError": True}) == -1
+        assert sim.callScriptFunction("getInstances@Robot", 1) == 4
+        sim.setStepping(True)
+        sim.startSimulation()
+        obs = sim.callScriptFunction("envStep@Robot", 1, 0.5)  # instance 0, as today
+        assert obs["t"] == 0.01 and abs(sim.getJointVelocity(waist) - 0.0) < 1.0
+        rows = np.frombuffer(sim.callScriptFunction("getObservationBatch@Robot", 1),
+                             "<f8").reshape(4, 29)
+        assert np.all(rows[:, 0] == 0.01)  # every instance ran the pass
+        assert rows[0].tolist()[20] == obs["waist"][0]
+        sim.stopSimulation()
+    finally:
+        c.close()
+
+
+@pytest.mark.parametrize("args, expected", [
+    ([b"\x00" * 8 * 3], "expected 4 values (32 bytes"),
+    ([np.r_[np.zeros(2), np.nan, 0.0].tobytes()], "value 2 is nan"),
+    ([np.zeros(4).tobytes(), [4], np.array([3.0, 10.0]).tobytes()],
+     "instance index 4 out of range: this scene has 4 instances (0…3)"),
+    ([np.zeros(4).tobytes(), [1, 2], np.array([3.0, 10.0]).tobytes()], "expected 4 values"),
+    ([np.zeros(4).tobytes(), [1], np.array([-1.0, 10.0]).tobytes()],
+     "expected a mass of at least 0"),
+    ([np.zeros(4).tobytes(), [1], np.array([3.0, 95.0]).tobytes()], "expected an angle in [-90, 90]"),
+    ([np.zeros(4).tobytes(), [1], np.array([3.0, np.inf]).tobytes()], "value 1 is inf"),
+    ([np.zeros(4).tobytes(), [1], None, [1]], "instance 1 is both reset and held"),
+    ([np.zeros(4).tobytes(), [1], None, None, 0], "max_wait 0: expected an integer"),
+    ([np.zeros(4).tobytes(), None, None, b"\x01"], "expected 4 bytes, got 1"),
+    ([], "expects (actions, which=None, balls=None, hold=None, max_wait=200): 4 waist"),
+])
+def test_bad_biped_batches_get_err_and_change_nothing(biped4, args, expected):
+    c = RemoteApiClient(biped4.address, timeout_s=30.0)
+    try:
+        c.call("sim.stopSimulation")
+        c.call("sim.setStepping", [True])
+        c.call("sim.startSimulation")
+        before = c.call("sim.callScriptFunction", ["getObservationBatch@Robot", 1])
+        with pytest.raises(RemoteApiError) as err:
+            c.call("sim.callScriptFunction", ["envStepBatch@Robot", 1, *args])
+        assert expected in str(err.value)
+        with pytest.raises(RemoteApiError, match="instance index 7 out of range"):
+            c.call("sim.callScriptFunction", ["envResetBatch@Robot", 1, [7]])
+        assert c.call("sim.callScriptFunction", ["getObservationBatch@Robot", 1]) == before
+        c.call("sim.stopSimulation")
+        with pytest.raises(RemoteApiError, match="the simulation is stopped"):
+            c.call("sim.callScriptFunction", ["envResetBatch@Robot", 1, [0]])
+    finally:
+        c.close()
+
+
+def test_fall_probability_batched_equals_one_episode_at_a_time(biped4):
+    """Full-sweep impacts with the locked waist and the model-ZMP controller: the batched rows
+    (fallen, steps, max tilt, max foot slide, hit speed, ...) equal run_impact's exactly."""
+    from client.controllers import LockedWaist, ModelZmpController
+    from reproduction import fall_probability as fp
+
+    impacts = [(3.2, 5.0), (3.8, 15.0), (4.1, 25.0), (4.7, 30.0), (3.5, 0.0)]  # 5 on 4 instances
+    vec = BipedVectorEnv(4, sim=biped4.address)
+    single = BipedEnv()
+    try:
+        for policy in (LockedWaist(), ModelZmpController(max_velocity=3.0)):
+            batched = fp.run_impacts_batched(vec, policy, impacts)
+            one = [fp.run_impact(single, policy, m, a) for m, a in impacts]
+            assert batched == one
+        assert {r["fallen"] for r in one} == {0, 1}
+    finally:
+        vec.close()
+        single.close()

@@ -91,6 +91,39 @@ def pitch_from_quaternion(q) -> float:
     return math.asin(max(-1.0, min(1.0, 2.0 * (x * z + w * y))))
 
 
+def foot_slide(raw: dict, feet0: tuple) -> float:
+    """Largest horizontal displacement (m) of the foot sensors since ``feet0`` (0 without)."""
+    if not feet0:
+        return 0.0
+    return max(math.hypot(p[0] - p0[0], p[1] - p0[1])
+               for p, p0 in zip((raw["pL"], raw["pR"]), feet0))
+
+
+def observe(raw: dict, d: float, centre: tuple[float, float], last_zmp: tuple[float, float],
+            feet0: tuple, space: gym.spaces.Box) -> tuple[np.ndarray, dict, tuple[float, float]]:
+    """(observation, info, ZMP from the centre) of one ``envStep@Robot`` reply: the one place
+    that turns the scene's numbers into what an agent sees, for ``BipedEnv`` and every sub-env of
+    ``client.envs.vector.BipedVectorEnv`` alike (so that they agree bit for bit). ``last_zmp``
+    is kept while both feet are in the air."""
+    px, py, fz = zmp_from_observation(raw, d)
+    zmp = last_zmp
+    if math.isfinite(px):  # both feet in the air (late in a fall): keep the last ZMP
+        zmp = (px - centre[0], py - centre[1])
+    q, w = raw["waist"]
+    obs = np.array([zmp[0], zmp[1], q, w], dtype=np.float32)
+    info = {
+        "sim_time": float(raw["t"]),
+        "zmp_world": (px, py),
+        "vertical_force": fz,
+        "tilt": tilt_from_quaternion(raw["pelvisQuat"]),
+        "lean": pitch_from_quaternion(raw["pelvisQuat"]),
+        "lean_rate": float(raw["pelvisAngVel"][1]),
+        "hit": int(raw["hit"]),
+        "foot_slide": foot_slide(raw, feet0),
+    }
+    return np.clip(obs, space.low, space.high), info, zmp
+
+
 class BipedEnv(gym.Env):
     metadata = {"render_modes": []}
 
@@ -144,30 +177,10 @@ class BipedEnv(gym.Env):
             self._call("setParameter@Robot", "release_angle_deg", angle_deg)
         self._scene_ball = (mass, angle_deg)
 
-    def _foot_slide(self, raw: dict) -> float:
-        """Largest horizontal displacement (m) of the foot sensors since ``_feet0``."""
-        if not self._feet0:
-            return 0.0
-        return max(math.hypot(p[0] - p0[0], p[1] - p0[1])
-                   for p, p0 in zip((raw["pL"], raw["pR"]), self._feet0))
-
     def _observe(self, raw: dict) -> tuple[np.ndarray, dict]:
-        px, py, fz = zmp_from_observation(raw, self.d)
-        if math.isfinite(px):  # both feet in the air (late in a fall): keep the last ZMP
-            self._zmp = (px - self._centre[0], py - self._centre[1])
-        q, w = raw["waist"]
-        obs = np.array([self._zmp[0], self._zmp[1], q, w], dtype=np.float32)
-        info = {
-            "sim_time": float(raw["t"]),
-            "zmp_world": (px, py),
-            "vertical_force": fz,
-            "tilt": tilt_from_quaternion(raw["pelvisQuat"]),
-            "lean": pitch_from_quaternion(raw["pelvisQuat"]),
-            "lean_rate": float(raw["pelvisAngVel"][1]),
-            "hit": int(raw["hit"]),
-            "foot_slide": self._foot_slide(raw),
-        }
-        return np.clip(obs, self.observation_space.low, self.observation_space.high), info
+        obs, info, self._zmp = observe(raw, self.d, self._centre, self._zmp, self._feet0,
+                                       self.observation_space)
+        return obs, info
 
     # --- Gymnasium API ---------------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict | None = None):

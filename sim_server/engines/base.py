@@ -84,6 +84,9 @@ class Engine(abc.ABC):
     scene_name: str = "?"
     # Whether created shapes get bodies in this engine's physics (dummies need none).
     supports_created_shapes: bool = False
+    # The simulation's pass length (s), kept current by ``Simulation``: for a scene that runs
+    # passes of its own outside the server's (a biped instance's reset waits for the hit).
+    dt: float = 0.01
 
     def __init__(self, signals: SignalStore | None = None) -> None:
         from .created import CreatedObjects  # imports this module: import here, not at the top
