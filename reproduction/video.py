@@ -382,7 +382,8 @@ def default_runs(task: str, algos: Sequence[str], roots: Sequence[Path] | None =
     return chosen
 
 
-SHORT_LABELS = {"mbmpc": "MB-MPC", "ac_mc": "MC-AC", "ac_td": "TD-AC"}  # a panel is narrow
+SHORT_LABELS = {"mbmpc": "MB-MPC", "ac_mc": "MC-AC", "ac_td": "TD-AC",   # a panel is narrow
+                "sac": "SAC (ext.)"}
 
 
 def run_label(run: Path) -> str:
@@ -533,7 +534,8 @@ def main(argv: list[str] | None = None) -> int:
     elif args.no_runs:
         runs = []
     else:
-        runs = default_runs(task.name, ("ddpg", "mbmpc") if biped else ("ddpg", "ppo", "mbmpc"))
+        # the paper's algorithms, and SAC (an extension, labelled so) where its runs exist
+        runs = default_runs(task.name, ("ddpg", "mbmpc", "sac") if biped else ("ddpg", "ppo", "mbmpc"))
         if not runs:
             made_by = "make figure-13" if biped else "make figure-9"
             print(f"video: no trained {task.name} runs under results/runs or results/smoke/runs "

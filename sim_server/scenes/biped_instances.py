@@ -52,7 +52,8 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from ..engines.base import Engine, EngineError, SceneObject, ScriptFunction, SignalStore
+from ..engines.base import (OBJECT_VISION_SENSOR, Engine, EngineError, SceneObject, ScriptFunction,
+                            SignalStore)
 from ..packing import instance_indices, pack_doubles, unpack_doubles
 from .biped_pybullet import PybulletBiped
 
@@ -85,6 +86,11 @@ def observation_row(obs: dict) -> list[float]:
     return row
 
 
+
+def _physical(part: "PybulletBiped") -> list[SceneObject]:
+    """A one-instance biped's objects without its vision sensor."""
+    return [o for o in part.objects() if o.object_type != OBJECT_VISION_SENSOR]
+
 class PybulletBipedInstances(Engine):
     """N independent ``PybulletBiped`` scenes behind one engine interface (module doc)."""
 
@@ -105,7 +111,11 @@ class PybulletBipedInstances(Engine):
         except BaseException:
             self.close()
             raise
-        self.per = len(self.parts[0].objects())
+        # the physical objects only: a server with several instances has no camera (as the
+        # cart-table's; docs/protocol.md, Instances and batches); the camera is the last handle
+        physical = _physical(self.parts[0])
+        assert [o.handle for o in physical] == list(range(len(physical)))
+        self.per = len(physical)
         self._running = False
         self._skip = np.zeros(self.n, dtype=bool)  # not stepped by the coming pass
         self._reset_rows: list[list[float]] = []
@@ -115,7 +125,7 @@ class PybulletBipedInstances(Engine):
         out = []
         for k, part in enumerate(self.parts):
             base = self.per * k
-            for o in part.objects():
+            for o in _physical(part):
                 out.append(SceneObject(base + o.handle, o.alias, o.object_type,
                                        -1 if o.parent < 0 else base + o.parent, o.joint_type))
         return out
