@@ -70,7 +70,7 @@ crosscheck: $(CROSSCHECK_STAMP)
 	$(PY) -m reproduction.crosscheck --scale '$(SCALE)' --out results $(CROSSCHECK_ARGS)
 
 # One change at a time (issue 14, docs/extensions.md): why DDPG collapses on the biped (Table 1,
-# then one value changed per variant, 3 seeds), and what SAC needs there (3 seeds). Writes
+# then one value changed per variant, 3 seeds), and what SAC needs there (2 seeds). Writes
 # results/ablation-<study>.md; VARIANTS=a,b narrows; SCALE=smoke exercises the path.
 VARIANTS ?=
 .PHONY: ablation-ddpg ablation-sac

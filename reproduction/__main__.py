@@ -158,7 +158,8 @@ def main(argv: list[str] | None = None) -> int:
         else:
             md = diff.write_diff(fig, df, root, header,
                                  baselines=baselines if fig in ("9", "10", "13") else None)
-        print(f"figure {fig}: {png} ({png.with_suffix('.csv').name}), diff {md}")
+        kind = "report" if fig.endswith("-extended") else "diff"
+        print(f"figure {fig}: {png} ({png.with_suffix('.csv').name}), {kind} {md}")
     return 0
 
 

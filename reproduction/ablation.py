@@ -89,7 +89,7 @@ STUDIES = {
     )),
     # SAC on the biped: the SAC paper's values (raw reward), then one change at a time; the
     # shipped file (hyperparams/biped/sac.yaml) is the change that worked: rewards x0.1.
-    "sac-biped": Study("biped", "sac", (1, 2, 3), (
+    "sac-biped": Study("biped", "sac", (1, 2), (
         Variant("shipped", {}, "hyperparams/biped/sac.yaml as shipped (rewards x0.1)"),
         Variant("sac-paper", {"reward_scale": 1.0},
                 "the SAC paper's and Stable-Baselines3's raw reward"),
