@@ -76,6 +76,39 @@ class _Wire:
     def _call(self, name: str, *args: Any) -> Any:
         return self.sim.callScriptFunction(name, self._script, *args)
 
+    def _open(self, scene: str, alias: str, what: str, hint: str, num_envs: int | None,
+              sim: Sim, engine: str, timeout_s: float, check: Any = None) -> int:
+        """Connect to ``scene`` (an embedded server with ``num_envs`` instances, or ``sim``),
+        read its instance count and parameters, and return the number of sub-envs; the
+        connection is closed again if anything here fails. ``check()`` runs once connected."""
+        self.connection = connect(scene, sim, engine, timeout_s,
+                                  instances=num_envs if sim is None and num_envs else 1)
+        try:
+            self.sim = self.connection.sim
+            self.engine = self.connection.engine
+            self.address = self.connection.address
+            self._script = self.sim.scripttype_childscript
+            try:
+                self.instances = int(self._call(f"getInstances@{alias}"))
+            except Exception as exc:
+                if f"getInstances@{alias}" not in str(exc):
+                    raise
+                raise ValueError(f"the server at {self.address} has no {what}batch functions: "
+                                 f"start it with {hint}") from None
+            if check is not None:
+                check()
+            n = self.instances if num_envs is None else int(num_envs)
+            if not 1 <= n <= self.instances:
+                raise ValueError(f"the server at {self.address} holds {self.instances} "
+                                 f"{what or 'cart-table '}instances; cannot make {n} sub-envs of them")
+            self.num_envs = n
+            self.params: dict = self._call(f"getParameters@{alias}")
+            self.dt: float = self.sim.getSimulationTimeStep()
+        except BaseException:
+            self.connection.close()
+            raise
+        return n
+
     def _send(self, name: str, *args: Any) -> None:
         """Send without waiting where the transport can (ours); else call now, keep the reply."""
         remote = self.connection.remote
@@ -108,30 +141,8 @@ class CartTableVectorEnv(_Wire, VectorEnv):
             raise ValueError(f"task must be 1 (θ0 = 1°) or 2 (θ0 ~ U(-0.5°, 0.5°)), got {task!r}")
         self.task = task
         self.max_episode_steps = int(max_episode_steps or DEFAULT_MAX_EPISODE_STEPS)
-        self.connection = connect("cart_table", sim, engine, timeout_s,
-                                  instances=num_envs if sim is None and num_envs else 1)
-        try:
-            self.sim = self.connection.sim
-            self.engine = self.connection.engine
-            self.address = self.connection.address
-            self._script = self.sim.scripttype_childscript
-            try:
-                self.instances = int(self._call("getInstances@Table"))
-            except Exception as exc:
-                if "getInstances@Table" not in str(exc):
-                    raise
-                raise ValueError(f"the server at {self.address} has no batch functions: start it "
-                                 "with sim-server --instances N (N ≥ 2)") from None
-            n = self.instances if num_envs is None else int(num_envs)
-            if not 1 <= n <= self.instances:
-                raise ValueError(f"the server at {self.address} holds {self.instances} cart-table "
-                                 f"instances; cannot make {n} sub-envs of them")
-            self.num_envs = n
-            self.params: dict = self._call("getParameters@Table")
-            self.dt: float = self.sim.getSimulationTimeStep()
-        except BaseException:
-            self.connection.close()
-            raise
+        n = self._open("cart_table", "Table", "", "sim-server --instances N (N ≥ 2)",
+                       num_envs, sim, engine, timeout_s)
         f_max = float(self.params["force_limit"])
         self.half_top = 0.5 * float(self.params["top_length"])
         self.single_action_space = gym.spaces.Box(-f_max, f_max, shape=(1,), dtype=np.float32)
@@ -315,6 +326,12 @@ class BipedVectorEnv(_Wire, VectorEnv):
 
     metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": []}
 
+    def _check_layout(self) -> None:
+        layout = [tuple(f) for f in self._call("getBatchLayout@Robot")]
+        if layout != [tuple(f) for f in BIPED_OBS_FIELDS]:
+            raise ValueError(f"the server at {self.address} sends biped rows {layout}, this "
+                             f"client reads {list(BIPED_OBS_FIELDS)}: versions differ")
+
     def __init__(self, num_envs: int | None = None, sim: Sim = None, engine: str = "pybullet",
                  max_episode_steps: int = BIPED_MAX_EPISODE_STEPS,
                  ball_mass: float | None = None, release_angle_deg: float | None = None,
@@ -330,34 +347,8 @@ class BipedVectorEnv(_Wire, VectorEnv):
         self.ball_mass_range = ball_mass_range
         self.release_angle_range = release_angle_range
         # a reset of 16 instances runs ~16 × 70 passes server-side before it replies
-        self.connection = connect("biped", sim, engine, timeout_s,
-                                  instances=num_envs if sim is None and num_envs else 1)
-        try:
-            self.sim = self.connection.sim
-            self.engine = self.connection.engine
-            self.address = self.connection.address
-            self._script = self.sim.scripttype_childscript
-            try:
-                self.instances = int(self._call("getInstances@Robot"))
-            except Exception as exc:
-                if "getInstances@Robot" not in str(exc):
-                    raise
-                raise ValueError(f"the server at {self.address} has no biped batch functions: "
-                                 "start it with sim-server --scene biped --instances N") from None
-            layout = [tuple(f) for f in self._call("getBatchLayout@Robot")]
-            if layout != [tuple(f) for f in BIPED_OBS_FIELDS]:
-                raise ValueError(f"the server at {self.address} sends biped rows {layout}, this "
-                                 f"client reads {list(BIPED_OBS_FIELDS)}: versions differ")
-            n = self.instances if num_envs is None else int(num_envs)
-            if not 1 <= n <= self.instances:
-                raise ValueError(f"the server at {self.address} holds {self.instances} biped "
-                                 f"instances; cannot make {n} sub-envs of them")
-            self.num_envs = n
-            self.params: dict = self._call("getParameters@Robot")
-            self.dt: float = self.sim.getSimulationTimeStep()
-        except BaseException:
-            self.connection.close()
-            raise
+        n = self._open("biped", "Robot", "biped ", "sim-server --scene biped --instances N",
+                       num_envs, sim, engine, timeout_s, check=self._check_layout)
         self.d = float(self.params["sensor_height"])
         self.ball_mass = float(self.params["ball_mass"]) if ball_mass is None else float(ball_mass)
         self.release_angle_deg = (float(self.params["release_angle_deg"])
