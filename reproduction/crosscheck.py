@@ -471,29 +471,16 @@ def _pairs(task: str) -> list[tuple[str, str, str, bool]]:
 
 def baseline_scores(task: str, max_steps: int, root: Path) -> dict[str, tuple[str, float]]:
     """role -> (policy name, mean score) of the do-nothing and classical policies on our
-    episodes 1..10 of seed 1 (one episode where the start is fixed); cached in root."""
-    cache = root / "baselines.json"
-    known = json.loads(cache.read_text()) if cache.exists() else {}
-    key = f"{task}/{max_steps}"
-    if key in known:
-        return {k: tuple(v) for k, v in known[key].items()}
-    from client.rollout import run_episode
-    from reproduction.reference import baseline_policies
+    episodes 1..10 of seed 1 (``reference.baseline_episodes``, cached in root with the figures'
+    baselines; one episode stands for all where the start is fixed)."""
+    from reproduction.reference import baseline_episodes
 
-    t = TASKS[task]
-    env = t.make_env(sim=None, max_episode_steps=max_steps)
-    try:
-        episodes = range(1, 11) if getattr(t, "random_start", task == "cart-table-2") else (1,)
-        res = {}
-        for role, (name, policy) in baseline_policies(t.family.name, env).items():
-            scores = [run_episode(env, policy, seed=episode_seed(1, k)).score for k in episodes]
-            res[role] = (name, float(np.mean(scores)))
-    finally:
-        env.close()
-    known[key] = res
-    root.mkdir(parents=True, exist_ok=True)
-    rd.write_json(cache, known)
-    return res
+    table, note = baseline_episodes(root, [runs.RunSpec(task, "baselines", 1, 10, max_steps)],
+                                    progress=lambda _m: None)
+    if table is None:
+        raise RuntimeError(note)
+    return {role: (str(t["policy"].iloc[0]), float(t["score"].mean()))
+            for role, t in table.groupby("role", sort=False)}
 
 
 def report(out: Path, scale: str, job_list: list[Job], command: str,
