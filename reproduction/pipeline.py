@@ -14,6 +14,7 @@ the default) or `ray` (one Ray task per run, on a cluster or a local Ray instanc
 """
 from __future__ import annotations
 
+import contextlib
 import fcntl
 import json
 import os
@@ -169,13 +170,20 @@ def run_all(root: Path, run_specs: list[RunSpec], jobs: int | None = None,
                             train_module=train_module)
     root = Path(root)
     root.mkdir(parents=True, exist_ok=True)
-    with open(root / ".pipeline.lock", "w") as lock:
-        # `make -j figure-9 figure-10` would otherwise start the same runs twice.
-        try:
-            fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
-            print(f"waiting for another pipeline working in {root}", flush=True)
-            fcntl.flock(lock, fcntl.LOCK_EX)
+    # `make -j figure-9 figure-10` would otherwise start the same runs twice. One lock per
+    # (task, algorithm) under the root, taken in sorted order (no deadlock): pipelines whose
+    # runs overlap wait for each other, disjoint ones (the biped's MPC runs and the cart-table
+    # figures) run side by side.
+    groups = sorted({f"{s.task}-{s.algo}" for s in run_specs})
+    (root / ".locks").mkdir(exist_ok=True)
+    with contextlib.ExitStack() as stack:
+        for name in groups:
+            lock = stack.enter_context(open(root / ".locks" / f"{name}.lock", "w"))
+            try:
+                fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except BlockingIOError:
+                print(f"waiting for another pipeline working on {name} runs in {root}", flush=True)
+                fcntl.flock(lock, fcntl.LOCK_EX)
         return _run_locked(root, run_specs, runner, progress)
 
 
