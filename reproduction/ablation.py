@@ -177,7 +177,10 @@ def evaluate(root: Path, study_name: str, variants: list[Variant], scale: str,
         for v in variants:
             vroot = runs.scale_root(scale, variant_dir(root, study_name, v))
             specs = variant_specs(root, study_name, v, scale, seeds)
-            df = runs.load_episodes(vroot, specs)
+            try:
+                df = runs.load_episodes(vroot, specs)
+            except FileNotFoundError:       # no finished run of this variant yet
+                continue
             for r in extensions.run_rows(df).to_dict("records"):
                 r.update(variant=v.name, change=_change_text(v))
                 r.update(probe(env, runs.run_dir(vroot, r["task"], r["algorithm"], r["seed"]),
@@ -228,6 +231,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--jobs", type=int, default=None)
     p.add_argument("--root", type=Path, default=runs.RESULTS)
     p.add_argument("--no-progress", action="store_true")
+    p.add_argument("--no-run", action="store_true",
+                   help="report from the runs already on disk (the finished ones)")
     args = p.parse_args(argv)
     study = STUDIES[args.study]
     names = [v.name for v in study.variants]
@@ -250,7 +255,7 @@ def main(argv: list[str] | None = None) -> int:
     print(f"ablation {args.study}: {len(variants)} variants × {len(seeds)} seeds = "
           f"{len(variants) * len(seeds)} runs", flush=True)
     try:
-        for v, specs in plans:
+        for v, specs in [] if args.no_run else plans:
             vroot = runs.scale_root(args.scale, variant_dir(args.root, args.study, v))
             pipeline.run_all(vroot, specs, jobs=args.jobs, progress=not args.no_progress)
     except pipeline.PipelineError as exc:
@@ -262,7 +267,11 @@ def main(argv: list[str] | None = None) -> int:
     table = evaluate(args.root, args.study, variants, args.scale, seeds)
     header = [f"scale: {args.scale}; seeds {', '.join(map(str, seeds))}; "
               f"runs under `{Path(args.root) / 'ablation' / args.study}`",
-              f"wall time of this command: {time.monotonic() - t0:.0f} s"]
+              f"wall time of this command: {time.monotonic() - t0:.0f} s",
+              f"complete runs: {len(table)} of {len(variants) * len(seeds)}"
+              + ("" if len(table) == len(variants) * len(seeds) else
+                 " (a variant's row counts only its finished runs; run the same command to "
+                 "finish the others)")]
     if args.scale == "smoke":
         header.append("**SCALE=smoke**: runs this short only exercise the path")
     path = report(args.study, table, runs.scale_root(args.scale, args.root), header)
