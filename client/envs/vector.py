@@ -73,6 +73,21 @@ class _Wire:
     _script: int
     _sync_reply: Any = None
 
+    def _reset_rows(self, seed: Any, options: dict[str, Any]) -> np.ndarray:
+        """The sub-envs a reset covers (``options["reset_mask"]``, popped; default all), their
+        random streams reseeded as Gymnasium seeds sub-envs; a step in flight is an error."""
+        if self._in_flight is not None:
+            raise RuntimeError("a step is in flight: step_wait() first")
+        n = self.num_envs
+        mask = options.pop("reset_mask", None)
+        mask = np.ones(n, dtype=bool) if mask is None else np.asarray(mask, dtype=bool)
+        if mask.shape != (n,) or not mask.any():
+            raise ValueError(f"reset_mask must be {n} booleans with at least one True")
+        for i, s in enumerate(_seeds(seed, n)):
+            if mask[i] and s is not None:
+                self._rngs[i] = seeding.np_random(s)[0]
+        return np.flatnonzero(mask)
+
     def _call(self, name: str, *args: Any) -> Any:
         return self.sim.callScriptFunction(name, self._script, *args)
 
@@ -177,18 +192,11 @@ class CartTableVectorEnv(_Wire, VectorEnv):
               options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict[str, Any]]:
         """All sub-envs (a fresh simulation run), or those in ``options["reset_mask"]`` (the
         others keep going). ``options["theta0"]``: initial angles (rad), one or one per sub-env."""
-        if self._in_flight is not None:
-            raise RuntimeError("a step is in flight: step_wait() first")
         n = self.num_envs
         options = dict(options or {})
-        mask = options.pop("reset_mask", None)
-        mask = np.ones(n, dtype=bool) if mask is None else np.asarray(mask, dtype=bool)
-        if mask.shape != (n,) or not mask.any():
-            raise ValueError(f"reset_mask must be {n} booleans with at least one True")
-        for i, s in enumerate(_seeds(seed, n)):
-            if mask[i] and s is not None:
-                self._rngs[i] = seeding.np_random(s)[0]
-        rows = np.flatnonzero(mask)
+        rows = self._reset_rows(seed, options)
+        mask = np.zeros(n, dtype=bool)
+        mask[rows] = True
         forced = options.get("theta0")
         if forced is not None:
             theta0 = np.broadcast_to(np.asarray(forced, dtype=np.float64), (n,))[rows].copy()
@@ -464,18 +472,11 @@ class BipedVectorEnv(_Wire, VectorEnv):
         """All sub-envs, or those in ``options["reset_mask"]`` (the others keep their state and
         do not move). ``options["ball_mass"]`` / ``["release_angle_deg"]``: one value, or one per
         sub-env, instead of the drawn ball."""
-        if self._in_flight is not None:
-            raise RuntimeError("a step is in flight: step_wait() first")
         n = self.num_envs
         options = dict(options or {})
-        mask = options.pop("reset_mask", None)
-        mask = np.ones(n, dtype=bool) if mask is None else np.asarray(mask, dtype=bool)
-        if mask.shape != (n,) or not mask.any():
-            raise ValueError(f"reset_mask must be {n} booleans with at least one True")
-        for i, s in enumerate(_seeds(seed, n)):
-            if mask[i] and s is not None:
-                self._rngs[i] = seeding.np_random(s)[0]
-        rows = np.flatnonzero(mask)
+        rows = self._reset_rows(seed, options)
+        mask = np.zeros(n, dtype=bool)
+        mask[rows] = True
         balls = [self._ball(int(i)) for i in rows]
         for key, col in (("ball_mass", 0), ("release_angle_deg", 1)):
             if options.get(key) is not None:
