@@ -72,8 +72,12 @@ def test_pybullet_instances_equal_single_instance_runs():
         actions = np.random.default_rng(1).uniform(-40, 40, (steps, 6, 1)).astype(np.float32)
         obs0, _ = vec.reset(seed=seed)
         results = [vec.step(actions[s]) for s in range(steps)]
-        for k in (0, 3, 5):  # two groups of the layout (4 instances per pybullet client)
-            _compare_with_single(vec, single, k, seed, actions, results, obs0, exact=False)
+        ends = [_compare_with_single(vec, single, k, seed, actions, results, obs0, exact=False)
+                for k in (0, 3, 5)]  # two groups of the layout (4 instances per pybullet client)
+        # every compared instance met an episode end (the autoreset path was replayed too), and
+        # the instances went different ways (the comparison is not of six copies of one run)
+        assert all(e >= 1 for e in ends), ends
+        assert not np.allclose(results[60][0][0], results[60][0][3])
     finally:
         vec.close()
         single.close()
