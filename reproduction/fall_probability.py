@@ -228,16 +228,19 @@ CONTROLLERS = ("locked", "model_zmp", "zmp_feedback")
 LEARNED = {"ddpg": "ddpg", "mbmpc": "mbmpc", "sac": "sac", "sac_impacts": "sac"}
 
 
-def _learned(args: argparse.Namespace) -> list[tuple[str, list[str] | None]]:
-    """(strategy, its run directories or None) for every learned strategy, in LEARNED's order;
-    the paper's two are always listed (a missing one is reported as skipped), SAC's only when
-    asked for."""
-    out = []
+def _learned(args: argparse.Namespace) -> tuple[list[tuple[str, list[str]]], list[str]]:
+    """([(strategy, its run directories)] for every learned strategy given, in LEARNED's order;
+    the paper's two not given, each said once and returned as skipped). SAC's are optional."""
+    given, skipped = [], []
     for name in LEARNED:
         directories = getattr(args, name)
-        if directories or name in ("ddpg", "mbmpc"):
-            out.append((name, directories))
-    return out
+        if directories:
+            given.append((name, [str(d) for d in directories]))
+        elif name in ("ddpg", "mbmpc"):
+            print(f"fall-probability: skipping {name}: no checkpoint given "
+                  f"(--{name.replace('_', '-')} DIR)", file=sys.stderr)
+            skipped.append(name)
+    return given, skipped
 
 
 def controller(name: str, w_max: float) -> Policy:
@@ -543,13 +546,8 @@ def main(argv: list[str] | None = None) -> int:
             "locked": [("", LockedWaist())],
             "model_zmp": [("", ModelZmpController(max_velocity=w_max))],
             "zmp_feedback": [("", ZmpFeedback(max_velocity=w_max))]}
-        skipped = []
-        for name, directories in _learned(args):
-            if not directories:
-                print(f"fall-probability: skipping {name}: no checkpoint given "
-                      f"(--{name.replace('_', '-')} DIR)", file=sys.stderr)
-                skipped.append(name)
-                continue
+        given, skipped = _learned(args)
+        for name, directories in given:
             loaded = [(str(d), pol) for d in directories
                       if (pol := load_agent_policy(LEARNED[name], d, env)) is not None]
             if loaded:
@@ -573,13 +571,9 @@ def _main_ray(args: argparse.Namespace) -> int:
               "starts its own embedded server", file=sys.stderr)
         return 2
     entries = [(name, "") for name in CONTROLLERS]
-    skipped = []
-    for name, directories in _learned(args):
-        if not directories:
-            print(f"fall-probability: skipping {name}: no checkpoint given "
-                  f"(--{name.replace('_', '-')} DIR)", file=sys.stderr)
-            skipped.append(name)
-        entries += [(name, str(d)) for d in directories or []]
+    given, skipped = _learned(args)
+    for name, directories in given:
+        entries += [(name, d) for d in directories]
     try:
         rows, not_loaded = evaluate_on_ray(entries, sweep(args.smoke), args.jobs)
     except PipelineError as exc:
