@@ -10,12 +10,15 @@ One run = one directory:
 - ``checkpoint`` -> ``checkpoint-NNNNNN/``: the agent (``agent/``) and the loop state
   (``loop.json``), written at every episode end to a new directory, then swapped in by an atomic
   symlink replace; a resumed run truncates the CSV to the checkpoint's row count.
+- ``.writer.lock``: held (``flock``) by the one trainer writing the run, so a second trainer on
+  the same directory stops with a clear error instead of interleaving episodes with the first.
 Exit codes of the trainer: ``EXIT_OK``, ``EXIT_USAGE``, ``EXIT_SERVER_DIED`` (resumable),
 ``EXIT_INTERRUPTED`` (SIGINT/SIGTERM; resumable).
 """
 from __future__ import annotations
 
 import contextlib
+import fcntl
 import json
 import os
 import platform
@@ -29,6 +32,7 @@ CSV_COLUMNS = ["episode", "steps", "score", "running_score", "wall_time_s", "sim
 RUNNING_DECAY = 0.95                       # Section 4.2: 0.95 old + 0.05 new
 EXIT_OK, EXIT_USAGE, EXIT_SERVER_DIED, EXIT_INTERRUPTED = 0, 2, 3, 130
 MANIFEST, EPISODES, CHECKPOINT = "run.json", "episodes.csv", "checkpoint"
+WRITER_LOCK = ".writer.lock"
 
 
 def running_score(previous: float | None, score: float) -> float:
@@ -37,6 +41,30 @@ def running_score(previous: float | None, score: float) -> float:
 
 
 # ----------------------------------------------------------------------------- files
+
+class RunBusy(RuntimeError):
+    """Another live process is writing this run directory."""
+
+
+def hold_writer_lock(run_dir: Path) -> Any:
+    """Take the run's writer lock for as long as the returned file stays open.
+
+    The lock is the kernel's (``flock``): it goes away with the process however it dies, so a
+    killed trainer never leaves a stale lock behind."""
+    fh = open(Path(run_dir) / WRITER_LOCK, "a+")
+    try:
+        fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError:
+        fh.seek(0)
+        holder = fh.read().strip() or "?"
+        fh.close()
+        raise RunBusy(f"another trainer (pid {holder}) is writing {run_dir}; stop it first, "
+                      "or train into another --out") from None
+    fh.seek(0)
+    fh.truncate()
+    fh.write(f"{os.getpid()}\n")
+    fh.flush()
+    return fh
 
 def write_json(path: Path, obj: dict) -> None:
     """Atomically: a reader sees the old file or the new one, never half of one."""

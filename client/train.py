@@ -82,7 +82,7 @@ def env_options(pairs: list[str]) -> dict[str, Any]:
 
 def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
-    from .transport import Remote, SimServerError, SimServerRefused, load_client_keys
+    from .transport import Remote, load_client_keys
     sim: Any = args.sim
     if args.sim_keys is not None:
         if args.sim is None:
@@ -98,6 +98,17 @@ def main(argv: list[str] | None = None) -> int:
     task = TASKS[args.task]
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
+    try:
+        writer_lock = rd.hold_writer_lock(out)
+    except rd.RunBusy as exc:
+        print(f"drl-train: {exc}", file=sys.stderr)
+        return rd.EXIT_USAGE
+    with writer_lock:
+        return _train(args, sim, task, out, sys.argv[1:] if argv is None else argv)
+
+
+def _train(args: argparse.Namespace, sim: Any, task: Any, out: Path, argv: list[str]) -> int:
+    from .transport import SimServerError, SimServerRefused
     json_path = out / rd.MANIFEST
 
     hp = load_hparams(task.family.name, args.algo, args.hyperparams)
@@ -128,7 +139,7 @@ def main(argv: list[str] | None = None) -> int:
            "engine": None, "server_address": args.sim, "env_options": env_options(args.env_option),
            "tf_threads": int(os.environ.get("DRL_TF_THREADS", "1")),
            "versions": rd.versions(), "git_commit": rd.git_commit(),
-           "argv": sys.argv[1:] if argv is None else argv,
+           "argv": argv,
            "status": "running", "episodes_done": ckpt["episodes_done"],
            "total_wall_time_s": ckpt["wall_time_s"], "message": None}
     previous = rd.read_manifest(out)

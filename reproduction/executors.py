@@ -117,8 +117,9 @@ class LocalExecutor(Executor):
                 while todo and free:
                     spec, res = todo.pop(0)
                     sim = free.pop(0)
-                    running.append(pipeline._launch(root, spec, res, sim, self.engine,
-                                                    self.train_module))
+                    with pipeline.signals_held():   # no Ctrl-C between start and record
+                        running.append(pipeline._launch(root, spec, res, sim, self.engine,
+                                                        self.train_module))
                     progress.started(spec, res, sim)
                 time.sleep(0.1)
                 for job in [j for j in running if j.proc.poll() is not None]:

@@ -187,9 +187,31 @@ def run_all(root: Path, run_specs: list[RunSpec], jobs: int | None = None,
         return _run_locked(root, run_specs, runner, progress)
 
 
+@contextlib.contextmanager
+def signals_held():
+    """Hold SIGINT and SIGTERM until the block is done, then raise KeyboardInterrupt.
+
+    Starting a job and recording it must be one step: a Ctrl-C between the fork and the
+    bookkeeping would leave a trainer nobody stops (it would go on writing its run while the
+    next pipeline resumes the same run). A child does not inherit the holding handler: exec
+    resets caught signals to their defaults."""
+    pending: list[int] = []
+    previous = {s: signal.signal(s, lambda signo, _frame: pending.append(signo))
+                for s in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield
+    finally:
+        for s, handler in previous.items():
+            signal.signal(s, handler)
+    if pending:
+        raise KeyboardInterrupt(signal.Signals(pending[0]).name)
+
+
 def _launch(root: Path, spec: RunSpec, resume: bool, sim: str | None, engine: str | None,
             train_module: str) -> _Job:
-    """Start one trainer in its own process group, its output appended to logs/<run>.log."""
+    """Start one trainer in its own process group, its output appended to logs/<run>.log.
+
+    Call it inside :func:`signals_held` together with whatever records the job."""
     out = run_dir(root, spec.task, spec.algo, spec.seed)
     out.mkdir(parents=True, exist_ok=True)
     log = root / "logs" / f"{spec.task}-{spec.algo}-seed{spec.seed}.log"

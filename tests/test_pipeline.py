@@ -76,6 +76,20 @@ def _stop(proc: subprocess.Popen) -> None:
             proc.wait()
 
 
+def test_signals_held_defers_ctrl_c_past_the_launch_and_children_get_the_default():
+    child_code = "import signal,sys; sys.exit(signal.getsignal(signal.SIGINT) is signal.default_int_handler)"
+    before = signal.signal(signal.SIGINT, signal.default_int_handler)
+    with pytest.raises(KeyboardInterrupt):
+        with pipeline.signals_held():
+            os.kill(os.getpid(), signal.SIGINT)
+            time.sleep(0.05)       # the handler has run by now, and only recorded it
+            child = subprocess.run([PY, "-c", child_code])
+            reached_end = True
+    assert reached_end
+    assert child.returncode == 1   # Python's own SIGINT handler in the child, not ours
+    assert signal.signal(signal.SIGINT, before) is signal.default_int_handler   # restored
+
+
 @pytest.fixture(scope="module")
 def cart_table(tmp_path_factory):
     """Run the smoke pipeline, interrupt it after a few runs, then finish it."""

@@ -204,6 +204,29 @@ def test_sigterm_is_a_clean_interrupted_stop(server, tmp_path):
     assert len(rows) >= run["episodes_done"] >= 2
 
 
+def test_second_trainer_on_a_live_run_is_refused_and_changes_nothing(server, tmp_path, capsys):
+    out = tmp_path / "run"
+    env = {**os.environ, "PYTHONPATH": str(REPO)}
+    proc = subprocess.Popen(_train_cmd(out, 200, ["--sim", server.address]), cwd=REPO, env=env,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    try:
+        _wait_rows(out / "episodes.csv", 2, proc)
+        before = json.loads((out / "run.json").read_text())
+        # e.g. a pipeline resuming a run whose trainer a lost Ctrl-C left running
+        assert train.main(_train_cmd(out, 200, ["--sim", server.address, "--resume"])[3:]) == 2
+        assert f"another trainer (pid {proc.pid}) is writing" in capsys.readouterr().err
+        assert json.loads((out / "run.json").read_text())["argv"] == before["argv"]
+        assert proc.poll() is None                          # the first one goes on undisturbed
+        _wait_rows(out / "episodes.csv", before["episodes_done"] + 2, proc)
+    finally:
+        proc.send_signal(signal.SIGTERM)
+        proc.communicate(timeout=60)
+    rows = [int(r["episode"]) for r in read_csv(out / "episodes.csv")]
+    assert rows == list(range(1, len(rows) + 1))
+    # the lock dies with its holder: resuming now is allowed
+    assert train.main(_train_cmd(out, len(rows) + 1, ["--sim", server.address, "--resume"])[3:]) == 0
+
+
 def test_run_directory_records_engine_and_spaces_and_reloads_its_agent(server, tmp_path):
     """run.json says which engine the server runs (asked from it, not assumed from --engine) and
     what the agent was built with, so ``load_agent`` rebuilds it from the run alone."""
