@@ -22,7 +22,7 @@ from typing import Any, Callable
 from . import constants as C
 from .engines.base import (
     OBJECT_FORCE_SENSOR, OBJECT_JOINT, OBJECT_SHAPE, OBJECT_VISION_SENSOR, EngineError,
-    SceneObject,
+    SceneObject, SceneReload,
 )
 from .engines.vision import VisionSensor, crop, encode
 from .catalogue import engine_constant, scene_names
@@ -720,6 +720,11 @@ class SimApi:
             ret = fn.call(*args[2:])
         except TypeError as exc:
             raise ApiError(f"{name}: {exc}") from None
+        if isinstance(ret, SceneReload):   # e.g. setParameter@Table: a copy with other parameters
+            if self.sim.state != STOPPED:
+                raise ApiError(f"{name}: simulation is not stopped.")
+            self.sim.load_scene(self.sim.scene, None, **ret.kwargs)
+            return list(ret.reply)
         if fn.advances:
             passes = ret if isinstance(ret, int) and not isinstance(ret, bool) and fn.until else 1
             return WaitForPasses(passes=max(1, passes), after=fn.after, until=fn.until)

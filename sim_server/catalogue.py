@@ -97,19 +97,20 @@ def check_instances(engine: str, scene: str, instances: int) -> None:
 
 
 def create_engine(engine: str, scene: str, signals: SignalStore | None = None,
-                  instances: int = 1) -> Engine:
+                  instances: int = 1, **scene_kwargs: object) -> Engine:
     """Build ``engine`` holding ``scene`` (``instances`` copies of it, each independent);
-    ValueError names what exists if the pair is unknown or the count does not fit."""
+    ValueError names what exists if the pair is unknown or the count does not fit.
+    ``scene_kwargs`` go to the scene's constructor (e.g. ``params=``, from a ``SceneReload``)."""
     path = SCENES.get(scene, {}).get(engine)
     if path is not None and instances != 1:
         check_instances(engine, scene, instances)
         module_name, class_name = INSTANCE_SCENES[scene][engine].split(":")
         cls = getattr(importlib.import_module(module_name), class_name)
-        return cls(signals=signals, instances=instances)
+        return cls(signals=signals, instances=instances, **scene_kwargs)
     if path is None:
         pairs = sorted((e, s) for s, engines in SCENES.items() for e in engines)
         raise ValueError(f"engine {engine!r} cannot load scene {scene!r}; available: "
                          + ", ".join(f"{e}/{s}" for e, s in pairs))
     module_name, class_name = path.split(":")
     cls = getattr(importlib.import_module(module_name), class_name)
-    return cls(signals=signals)
+    return cls(signals=signals, **scene_kwargs)

@@ -86,11 +86,12 @@ class Simulation:
         self.engine.dt = self.dt
         return True
 
-    def load_scene(self, scene: str, instances: int | None = None) -> None:
-        """Replace the scene (same engine; ``instances`` copies, default the server's count).
-        The caller checks the simulation is stopped; ValueError if the count does not fit."""
+    def load_scene(self, scene: str, instances: int | None = None, **scene_kwargs: object) -> None:
+        """Replace the scene (same engine; ``instances`` copies, default the server's count;
+        ``scene_kwargs`` for its constructor, e.g. other ``params``). The caller checks the
+        simulation is stopped; ValueError if the count does not fit."""
         instances = self.instances if instances is None else instances
-        engine = create_engine(self.engine_name, scene, self.signals, instances)
+        engine = create_engine(self.engine_name, scene, self.signals, instances, **scene_kwargs)
         self.instances = instances
         self.engine.close()
         self.engine = engine

@@ -76,3 +76,80 @@ def test_truncates_at_max_steps(reference_server):
         assert not term
     assert trunc
     e.close()
+
+
+@pytest.mark.parametrize("engine", ["reference", "pybullet"])
+@pytest.mark.parametrize("instances", [1, 3])
+def test_scene_parameters_set_over_the_wire_rebuild_the_scene(engine, instances):
+    """setParameter@Table (docs/protocol.md, Scene parameters): the scene is rebuilt with the
+    value (derived inertia following), handles stay, the physics changes the same way in both
+    engines, and bad values or a running simulation get an error and change nothing."""
+    from client.transport import RemoteApiClient, RemoteApiError, SimServerProcess
+    with SimServerProcess(scene="cart_table", engine=engine, dt=0.01,
+                          extra_args=["--instances", str(instances)]) as srv:
+        sim = RemoteApiClient(srv.address, timeout_s=5.0)
+        try:
+            call = lambda name, *a: sim.call("sim.callScriptFunction", [name, 1, *a])  # noqa: E731
+            pivot = sim.call("sim.getObject", ["/pivot"])
+
+            def unforced_fall() -> float:
+                sim.call("sim.setJointPosition", [pivot, math.radians(1.0)])
+                sim.call("sim.setStepping", [True])
+                sim.call("sim.startSimulation", [])
+                for _ in range(100):
+                    sim.call("sim.step", [])
+                theta = sim.call("sim.getJointPosition", [pivot])
+                sim.call("sim.stopSimulation", [])
+                return theta
+
+            heavy = unforced_fall()
+            new = call("setParameter@Table", "table_mass", 0.1)
+            assert new["table_mass"] == 0.1
+            assert new["table_inertia_pivot"] == pytest.approx(0.1 * (0.8 ** 2 + 2.0 ** 2 / 12))
+            assert call("getParameters@Table") == new
+            assert sim.call("sim.getObject", ["/pivot"]) == pivot
+            light = unforced_fall()
+            assert light > heavy + 0.05             # a lighter table falls faster (1 s from 1°)
+            for bad, text in ((("mass", 1.0), "unknown parameter 'mass'"),
+                              (("table_mass", -1.0), "table_mass must be > 0"),
+                              (("table_mass", "heavy"), "must be a finite number")):
+                with pytest.raises(RemoteApiError, match=text):
+                    call("setParameter@Table", *bad)
+            sim.call("sim.startSimulation", [])
+            with pytest.raises(RemoteApiError, match="simulation is not stopped"):
+                call("setParameter@Table", "table_mass", 0.5)
+            sim.call("sim.stopSimulation", [])
+            assert call("getParameters@Table") == new   # nothing changed by the refusals
+            assert unforced_fall() == pytest.approx(light, abs=1e-12)
+        finally:
+            sim.close()
+
+
+def test_env_scene_params_start_from_the_defaults_and_an_unknown_name_leaks_nothing():
+    from client.transport import SimServerProcess
+    with SimServerProcess(scene="cart_table", engine="reference", dt=0.01) as srv:
+        first = CartTableEnv(task=1, sim=srv.address, scene_params={"top_length": 1.0})
+        assert first.params["top_length"] == 1.0 and first.half_top == 0.5
+        first.close()                           # the server lives on, with its change
+        second = CartTableEnv(task=1, sim=srv.address, scene_params={"force_limit": 20.0})
+        try:   # the earlier change is gone: changes are from the defaults
+            assert second.params["top_length"] == 2.0 and second.action_space.high[0] == 20.0
+        finally:
+            second.close()
+    with pytest.raises(Exception, match="unknown parameter 'mass'"):
+        CartTableEnv(task=1, engine="reference", scene_params={"mass": 1.0})
+    assert _sim_server_children() == []           # the embedded server went with the error
+
+
+def _sim_server_children() -> list[int]:
+    import os
+    from pathlib import Path
+    kids = []
+    for d in Path("/proc").iterdir():
+        try:
+            if d.name.isdigit() and int((d / "stat").read_text().rsplit(")", 1)[1].split()[1]) == os.getpid() \
+                    and b"sim_server" in (d / "cmdline").read_bytes():
+                kids.append(int(d.name))
+        except (OSError, ValueError, IndexError):
+            pass
+    return kids

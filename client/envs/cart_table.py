@@ -13,6 +13,12 @@ ZeroMQ remote API.
   authoritative): ``task=1`` θ0 = 1°; ``task=2`` θ0 ~ U(−0.5°, 0.5°), drawn from the env's
   seeded generator, so ``reset(seed=s)`` reproduces.
 
+Scene parameters (masses, lengths, the force limit: ``getParameters@Table``) are the server's;
+``scene_params={"table_mass": 0.1, ...}`` asks the server to rebuild its scene with those values
+changed from its defaults (``setParameter@Table``, docs/protocol.md, Scene parameters) before
+the first episode. A server keeps what its last client set: an env without ``scene_params``
+takes the scene as it finds it (and records it in ``env.params``).
+
 One env step is one round trip: the scene's ``envStep@Table`` applies the force, the server runs
 exactly one pass and replies with the new state. ``sim`` says how the env reaches its scene
 (``client.transport.connect``): None starts its own sim server process (stopped on ``close()``),
@@ -71,10 +77,12 @@ class CartTableEnv(gym.Env):
     metadata = {"render_modes": []}
 
     def __init__(self, task: int = 1, sim: Sim = None, engine: str = "pybullet",
-                 max_episode_steps: int | None = None, timeout_s: float = 5.0) -> None:
+                 max_episode_steps: int | None = None, timeout_s: float = 5.0,
+                 scene_params: dict | None = None) -> None:
         """``sim``: None (an embedded server with ``engine``), an address, a connection or a
         connected client object (module docstring); the env closes it on ``close()``.
-        ``engine`` then holds what the server says it runs."""
+        ``engine`` then holds what the server says it runs. ``scene_params``: scene parameters
+        to change from the server's defaults (module docstring)."""
         if task not in TASK_INITIAL_ANGLE:
             raise ValueError(f"task must be 1 (θ0 = 1°) or 2 (θ0 ~ U(-0.5°, 0.5°)), got {task!r}")
         self.task = task
@@ -85,6 +93,12 @@ class CartTableEnv(gym.Env):
         self.sim = self.connection.sim
         self.pivot = self.sim.getObject("/pivot")
         self.slider = self.sim.getObject("/slider")
+        if scene_params:
+            try:
+                self._set_scene(dict(scene_params))
+            except Exception:
+                self.connection.close()        # an embedded server must not outlive the error
+                raise
         self.params: dict = self.sim.callScriptFunction("getParameters@Table", self.sim.scripttype_childscript)
         self.dt: float = self.sim.getSimulationTimeStep()
         f_max = float(self.params["force_limit"])
@@ -95,6 +109,16 @@ class CartTableEnv(gym.Env):
         self._steps = 0
         self._sim_time = 0.0
         self._state = [0.0, 0.0, 0.0, 0.0]
+
+    def _set_scene(self, changes: dict) -> None:
+        """The server's default scene with ``changes``; the simulation must be stopped for it."""
+        sim = self.sim
+        sim.stopSimulation()
+        while sim.getSimulationState() != sim.simulation_stopped:
+            pass
+        sim.loadScene("cart_table")          # back to the defaults: changes are from them
+        for name, value in changes.items():
+            sim.callScriptFunction("setParameter@Table", sim.scripttype_childscript, name, value)
 
     # --- Gymnasium API ---------------------------------------------------------------------
     def initial_angle(self) -> float:

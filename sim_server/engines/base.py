@@ -71,6 +71,17 @@ class ScriptFunction:
     until: Callable[[], bool] | None = None
 
 
+@dataclass
+class SceneReload:
+    """What a script function returns to replace the loaded scene by a copy built with other
+    constructor arguments (e.g. ``params=``): the server does it as ``sim.loadScene`` would
+    (stopped only; objects created through the API go, handles of the scene's own objects stay)
+    and replies with ``reply``."""
+
+    kwargs: dict
+    reply: list
+
+
 class SignalStore:
     """Float, int32 and string signals shared by the server and the scene (``sim.*Signal``)."""
 

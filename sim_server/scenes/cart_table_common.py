@@ -13,6 +13,7 @@ No pybullet import here: the reference engine must run without it.
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 from numbers import Real
 
@@ -24,6 +25,7 @@ from ..engines.base import (
     OBJECT_VISION_SENSOR,
     EngineError,
     SceneObject,
+    SceneReload,
     ScriptFunction,
 )
 from .cart_table_params import CartTableParams
@@ -56,6 +58,43 @@ def point_on_table(theta: float, along: float, up: float) -> list[float]:
     """World position of the table-frame point (along x, up z): R_y(θ)·[along, 0, up]."""
     c, s = math.cos(theta), math.sin(theta)
     return [along * c + up * s, 0.0, -along * s + up * c]
+
+
+# Parameters whose change moves the table's inertia about the pivot: it follows them (the top as
+# a uniform rod, cart_table_params) unless set itself afterwards.
+_INERTIA_FROM = ("table_mass", "table_com_height", "top_length")
+
+
+def changed_parameters(params: CartTableParams, name: object, value: object) -> CartTableParams:
+    """``params`` with one value changed (``setParameter@Table``), or EngineError naming what
+    is allowed. Every value is a positive finite number (rolling resistance may be 0)."""
+    fields = [f.name for f in dataclasses.fields(CartTableParams)]
+    if name not in fields:
+        raise EngineError(f"setParameter@Table: unknown parameter {name!r} "
+                          f"(parameters: {', '.join(fields)}).")
+    if isinstance(value, bool) or not isinstance(value, Real) or not math.isfinite(value):
+        raise EngineError(f"setParameter@Table: {name} must be a finite number.")
+    value = float(value)
+    if value < 0.0 or (value == 0.0 and name != "rolling_resistance"):
+        raise EngineError(f"setParameter@Table: {name} must be "
+                          + (">= 0." if name == "rolling_resistance" else "> 0."))
+    new = dataclasses.replace(params, **{name: value})
+    if name in _INERTIA_FROM:
+        new = dataclasses.replace(new, table_inertia_pivot=new.table_mass * (
+            new.table_com_height ** 2 + new.top_length ** 2 / 12.0))
+    return new
+
+
+def set_parameter_function(engine: object) -> ScriptFunction:
+    """``setParameter@Table(name, value)``, stopped only: the scene is rebuilt with the new
+    parameters (``SceneReload``) and the reply is the full parameter dict, as
+    ``getParameters@Table`` will give it."""
+    def call(name: object = None, value: object = None, *extra: object) -> SceneReload:
+        if extra:
+            raise EngineError("setParameter@Table expects two arguments: a name and a value.")
+        new = changed_parameters(engine.params, name, value)
+        return SceneReload({"params": new}, [new.as_dict()])
+    return ScriptFunction(call=call)
 
 
 def clip_force(force: object, limit: float) -> float:
@@ -92,6 +131,7 @@ class CartTableScripts:
     def script_functions(self) -> dict[str, ScriptFunction]:
         return {
             "getParameters@Table": ScriptFunction(call=lambda *a: [self.params.as_dict()]),
+            "setParameter@Table": set_parameter_function(self),
             "getState@Table": ScriptFunction(call=lambda *a: [self.cart_table_state()]),
             # One RL step per round trip: apply the force, the server runs one pass, reply state.
             "envStep@Table": ScriptFunction(

@@ -35,7 +35,8 @@ import numpy as np
 from ..engines.base import Engine, EngineError, SceneObject, ScriptFunction, SignalStore
 from ..packing import instance_indices, pack_doubles, unpack_doubles
 from .cart_table_common import (
-    CART, INSTANCE_OBJECTS, PIVOT, SLIDER, TABLE, clip_force, point_on_table, tilt_quaternion,
+    CART, INSTANCE_OBJECTS, PIVOT, SLIDER, TABLE, clip_force, point_on_table,
+    set_parameter_function, tilt_quaternion,
 )
 from .cart_table_params import DEFAULT_PARAMS, CartTableParams
 
@@ -206,6 +207,7 @@ class CartTableInstances(Engine):
         packed = lambda: [pack_doubles(self.state)]  # noqa: E731
         return {
             "getParameters@Table": ScriptFunction(call=lambda *a: [self.params.as_dict()]),
+            "setParameter@Table": set_parameter_function(self),   # every instance alike
             "getState@Table": ScriptFunction(call=lambda *a: [self.cart_table_state(0)]),
             "envStep@Table": ScriptFunction(call=self._env_step_call, advances=True,
                                             after=lambda: [self.cart_table_state(0)]),
