@@ -23,3 +23,10 @@ REPRO_FIGURES := figure-9 figure-10 figure-11 figures-cart-table figure-13 figur
 # Passed explicitly so values from the environment and from the command line both count.
 $(REPRO_FIGURES): $(STAMP)
 	SCALE='$(SCALE)' JOBS='$(JOBS)' SIM='$(SIM)' SIM_KEYS='$(SIM_KEYS)' SEEDS='$(SEEDS)' EXECUTOR='$(EXECUTOR)' RAY_ADDRESS='$(RAY_ADDRESS)' $(PY) -m reproduction $@
+
+# The verdict map (docs/verdict-map.md): every claim of Figs. 9, 10, 13 under each reading of what
+# the paper leaves out (paper_figures/unknowns.yaml). CONFIGS=default,scene=light narrows;
+# SEEDS=N uses seeds 1..N (default: the file's); SCALE=smoke runs its `smoke:` list (CI).
+.PHONY: verdict-map
+verdict-map: $(STAMP)
+	$(PY) -m reproduction.verdict_map --scale '$(SCALE)' $(if $(CONFIGS),--configs $(CONFIGS)) $(if $(SEEDS),--n-seeds $(SEEDS)) $(if $(JOBS),--jobs $(JOBS)) $(if $(EXECUTOR),--executor $(EXECUTOR))

@@ -13,8 +13,9 @@ again with the claimed algorithms' episodes replaced by the do-nothing policy's 
 that doing nothing passes is vacuous. How balanceable the table is depends on the model
 (docs/decisions.md, Cart-table parameters), so a reader needs both lines to judge the curves.
 
-Scores are cached in ``<root>/baseline-episodes.csv``, keyed by the scene's parameters, the
-engine and the episode length, so a recalibrated scene is scored again. If an episode cannot be
+Scores are cached in ``<root>/baseline-episodes.csv``, keyed by the scene's parameters and the
+runs' env options (a scene changed over the wire, another reward unit: ``RunSpec.env_options``),
+the engine and the episode length, so a recalibrated scene is scored again. If an episode cannot be
 run (no server, an import missing) the figures are drawn without the lines, the diff without
 the check, and the reason is returned.
 """
@@ -31,6 +32,7 @@ import pandas as pd
 from client.controllers import CartTableLQR, LockedWaist, ModelZmpController
 from client.rollout import Policy, episode_seed, run_episode
 from client.run_dir import running_score
+from client.train import env_options
 from client.tasks import TASKS
 
 CACHE = "baseline-episodes.csv"
@@ -54,8 +56,10 @@ def baseline_policies(family: str, env: Any) -> dict[str, tuple[str, Policy]]:
     raise ValueError(f"no baselines for task family {family!r}")
 
 
-def _scene_key(params: dict) -> str:
-    return hashlib.sha1(json.dumps(params, sort_keys=True).encode()).hexdigest()[:12]
+def _scene_key(params: dict, options: dict | None = None) -> str:
+    # Without options the key is the one older caches hold (the scene's parameters alone).
+    what = params if not options else {"params": params, "env_options": options}
+    return hashlib.sha1(json.dumps(what, sort_keys=True).encode()).hexdigest()[:12]
 
 
 def baseline_episodes(root: Path, run_specs: list, sim: str | None = None,
@@ -66,17 +70,20 @@ def baseline_episodes(root: Path, run_specs: list, sim: str | None = None,
     max_episode_steps. None and the reason if they cannot be computed."""
     path = Path(root) / CACHE
     cached = pd.read_csv(path) if path.exists() else pd.DataFrame(columns=KEY + ["policy", "steps", "score"])
-    wanted: dict[tuple[str, int], dict[int, int]] = {}   # (task, max steps) -> {seed: episodes}
+    # (task, max steps, env options) -> {seed: episodes}
+    wanted: dict[tuple[str, int, tuple[str, ...]], dict[int, int]] = {}
     for s in run_specs:
-        seeds = wanted.setdefault((s.task, s.max_steps), {})
+        seeds = wanted.setdefault((s.task, s.max_steps, tuple(getattr(s, "env_options", ()))), {})
         seeds[s.seed] = max(seeds.get(s.seed, 0), s.episodes)
     rows, fresh = [], []
     try:
-        for (task_name, steps), seeds in wanted.items():
+        for (task_name, steps, option_list), seeds in wanted.items():
             task = TASKS[task_name]
-            env = task.make_env(sim=sim, engine=engine or "pybullet", max_episode_steps=steps)
+            options = env_options(list(option_list))
+            env = task.make_env(sim=sim, engine=engine or "pybullet", max_episode_steps=steps,
+                                **options)
             try:
-                scene, eng = _scene_key(env.params), env.engine
+                scene, eng = _scene_key(env.params, options), env.engine
                 hit = cached[(cached.task == task_name) & (cached.engine == eng)
                              & (cached.scene == scene) & (cached.max_episode_steps == steps)]
                 known = {(r.role, int(r.seed), int(r.episode)): (r.policy, int(r.steps), float(r.score))
