@@ -149,6 +149,26 @@ class LockedWaist:
 
 
 @dataclass
+class VelocityAsAcceleration:
+    """A waist-velocity controller driven through the acceleration reading of the action
+    (``BipedEnv(waist_action='acceleration')``): it asks for the acceleration that brings the
+    waist's measured rate (``obs[3]``) to the controller's velocity target within one step,
+    clipped to the bound. The same strategy, so the classical baseline means the same thing
+    under both readings."""
+
+    controller: object
+    dt: float = 0.01                  # s, one env step
+    max_acceleration: float = 30.0    # rad/s², the env's action bound
+
+    def act(self, obs: np.ndarray, info: dict) -> np.ndarray:
+        target = float(np.asarray(self.controller(obs, info)).reshape(-1)[0])
+        a = (target - float(obs[3])) / self.dt
+        return np.array([np.clip(a, -self.max_acceleration, self.max_acceleration)], dtype=np.float32)
+
+    __call__ = act
+
+
+@dataclass
 class ZmpFeedback:
     """The same strategy from the paper's own state only (Section 3.2: ZMP, waist angle and rate).
 

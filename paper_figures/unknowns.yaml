@@ -146,6 +146,23 @@ axes:
         env: {ball_mass: 4.0}
         why: a heavier ball inside the sweep, which the classical controller survives less often
 
+  - id: waist_action
+    family: biped
+    kind: unknown
+    what: what the agent's action commands at the waist (Section 3.2 says only "the waist joint")
+    default: velocity
+    values:
+      velocity:
+        why: >
+          today's: a velocity target in ±3 rad/s (docs/decisions.md, Biped action); a stepped
+          angle target jerks the upper body and slips the feet
+      acceleration:
+        env: {waist_action: acceleration}
+        why: >
+          an angular acceleration in ±30 rad/s² integrated into the velocity target: the closer
+          analogue of the cart-table's force, which is what the paper transfers ("the acceleration
+          of the cart ... as the acceleration of the upper body")
+
   - id: ddpg_gamma
     family: biped
     kind: deviation

@@ -29,7 +29,7 @@ from typing import Any, Callable
 import numpy as np
 import pandas as pd
 
-from client.controllers import CartTableLQR, LockedWaist, ModelZmpController
+from client.controllers import CartTableLQR, LockedWaist, ModelZmpController, VelocityAsAcceleration
 from client.rollout import Policy, episode_seed, run_episode
 from client.run_dir import running_score
 from client.train import env_options
@@ -50,6 +50,11 @@ def baseline_policies(family: str, env: Any) -> dict[str, tuple[str, Policy]]:
         return {"do-nothing": ("zero force", _zero_force),
                 "classical": ("LQR (Eq. 6)", CartTableLQR(env.params, dt=env.dt))}
     if family == "biped":
+        if getattr(env, "waist_action", "velocity") == "acceleration":   # zero acceleration: still locked
+            classical = VelocityAsAcceleration(ModelZmpController(max_velocity=env.w_max), env.dt,
+                                               float(env.action_space.high[0]))
+            return {"do-nothing": ("waist locked", LockedWaist()),
+                    "classical": ("model-ZMP controller", classical)}
         w_max = float(env.action_space.high[0])
         return {"do-nothing": ("waist locked", LockedWaist()),
                 "classical": ("model-ZMP controller", ModelZmpController(max_velocity=w_max))}

@@ -300,3 +300,26 @@ def test_fall_probability_batched_rows_equal_one_at_a_time(tmp_path):
         assert fp.main(["--smoke", "--out", str(out), *flag]) == 0
     assert ((tmp_path / "batched" / "fall-probability.csv").read_text()
             == (tmp_path / "one" / "fall-probability.csv").read_text())
+
+
+def test_acceleration_reading_integrates_the_action_into_the_waist_velocity(server):
+    from client.controllers import ModelZmpController, VelocityAsAcceleration
+
+    e = BipedEnv(sim=server.address, waist_action="acceleration")
+    try:
+        assert e.action_space.high[0] == 30.0           # the scene's waist_max_acceleration
+        e.reset(seed=1)
+        targets = [e.step([30.0])[4]["action"] for _ in range(15)]
+        np.testing.assert_allclose(targets[:9], 0.3 * np.arange(1, 10), atol=1e-9)
+        assert targets[-1] == 3.0                       # clipped at waist_max_velocity
+        obs, *_ = e.step([0.0])                         # zero acceleration holds the rate
+        assert obs[3] > 2.0
+        with pytest.raises(ValueError, match="waist_action must be one of velocity, acceleration"):
+            BipedEnv(sim=server.address, waist_action="torque")
+        # the classical strategy through this reading survives the training ball, as it does
+        # through the velocity reading
+        policy = VelocityAsAcceleration(ModelZmpController(), e.dt, 30.0)
+        from client.rollout import run_episode
+        assert run_episode(e, policy, seed=1).steps == e.max_episode_steps
+    finally:
+        e.close()

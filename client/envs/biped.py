@@ -10,6 +10,12 @@ Sections 3.1 and 4.2, Fig. 3) as a Gymnasium environment over the ZeroMQ remote 
   (the scene's ``waist_max_velocity``, 3 rad/s by default), held for one 10 ms step. Velocity,
   not angle: a velocity command moves the upper body smoothly, stepping a stiff angle target every
   10 ms jerks it and slips the feet (docs/decisions.md, Biped action).
+  ``waist_action='acceleration'`` reads the action as the waist's angular **acceleration**
+  instead, rad/s² in ``[-α_max, α_max]`` (the scene's ``waist_max_acceleration``): the env
+  integrates it into the velocity target, ω ← clip(ω + α·dt, ±ω_max), from 0 at the hit. That is
+  the closer analogue of the cart-table's force (a force is an acceleration of the cart), one
+  reading of "the acceleration of the upper body" the paper transfers (Section 1); the paper does
+  not say which the agent commands (``paper_figures/unknowns.yaml``, axis waist_action).
 - Reward, Eq. (24): ``r = −p_x² − p_y² + 10`` with p in ``zmp_unit``, **metres** by default.
   The paper does not say. In metres the ZMP term is small (≤ 0.015 while the ZMP is on the soles)
   and r ≈ +10 per step: the reward is mostly "stay up", which is what the agent should learn.
@@ -59,6 +65,7 @@ from ..zmp import zmp_from_observation
 FALL_TILT_RAD = math.radians(15.0)
 DEFAULT_MAX_EPISODE_STEPS = 300  # 3 s at 10 ms (Section 4.2)
 ZMP_UNITS = {"m": 1.0, "cm": 100.0, "mm": 1000.0}
+WAIST_ACTIONS = ("velocity", "acceleration")
 SURVIVAL_BONUS = 10.0  # Eq. (24)
 
 
@@ -132,14 +139,19 @@ class BipedEnv(gym.Env):
                  ball_mass: float | None = None, release_angle_deg: float | None = None,
                  ball_mass_range: tuple[float, float] | None = None,
                  release_angle_range: tuple[float, float] | None = None,
-                 zmp_unit: str = "m", hit_timeout_s: float = 2.0, timeout_s: float = 5.0) -> None:
+                 zmp_unit: str = "m", hit_timeout_s: float = 2.0, timeout_s: float = 5.0,
+                 waist_action: str = "velocity") -> None:
         """``sim``: None (an embedded server with ``engine``), an address, a connection or a
         connected client object (module docstring); the env closes it on ``close()``.
         ``ball_mass`` / ``release_angle_deg``: None keeps the scene's (3.25 kg, 30°)."""
         if zmp_unit not in ZMP_UNITS:
             raise ValueError(f"zmp_unit must be one of {', '.join(ZMP_UNITS)}, got {zmp_unit!r}")
+        if waist_action not in WAIST_ACTIONS:
+            raise ValueError(f"waist_action must be one of {', '.join(WAIST_ACTIONS)}, "
+                             f"got {waist_action!r}")
         self.max_episode_steps = int(max_episode_steps)
         self.zmp_unit = zmp_unit
+        self.waist_action = waist_action
         self.hit_timeout_s = float(hit_timeout_s)
         self.ball_mass_range = ball_mass_range
         self.release_angle_range = release_angle_range
@@ -154,8 +166,10 @@ class BipedEnv(gym.Env):
         self.ball_mass = float(self.params["ball_mass"]) if ball_mass is None else float(ball_mass)
         self.release_angle_deg = (float(self.params["release_angle_deg"]) if release_angle_deg is None
                                   else float(release_angle_deg))
-        w_max = float(self.params["waist_max_velocity"])
-        self.action_space = gym.spaces.Box(-w_max, w_max, shape=(1,), dtype=np.float32)
+        self.w_max = float(self.params["waist_max_velocity"])
+        bound = self.w_max if waist_action == "velocity" else float(self.params["waist_max_acceleration"])
+        self.action_space = gym.spaces.Box(-bound, bound, shape=(1,), dtype=np.float32)
+        self._w = 0.0             # the velocity target sent (acceleration reading: integrated)
         high = np.array([1.0, 1.0, math.pi, 50.0], dtype=np.float32)  # m, m, rad, rad/s
         self.observation_space = gym.spaces.Box(-high, high, dtype=np.float32)
         self._scene_ball = (float(self.params["ball_mass"]), float(self.params["release_angle_deg"]))
@@ -216,19 +230,27 @@ class BipedEnv(gym.Env):
                      "hit_speed": hit_speed,
                      "impact_momentum": None if hit_speed is None else mass * hit_speed}
         self._steps = 0
+        self._w = 0.0
         info.update(self._hit)
         return obs, info
 
     def step(self, action):
-        w = float(np.clip(np.asarray(action, dtype=np.float64).reshape(-1)[0],
+        a = float(np.clip(np.asarray(action, dtype=np.float64).reshape(-1)[0],
                           self.action_space.low[0], self.action_space.high[0]))
+        if self.waist_action == "acceleration":
+            self._w = float(np.clip(self._w + a * self.dt, -self.w_max, self.w_max))
+        else:
+            self._w = a
+        w = self._w
         raw = self._call("envStep@Robot", w)
         self._steps += 1
         obs, info = self._observe(raw)
         reward = reward_from_zmp(self._zmp[0], self._zmp[1], ZMP_UNITS[self.zmp_unit])
         terminated = info["tilt"] > FALL_TILT_RAD
         truncated = not terminated and self._steps >= self.max_episode_steps
-        info.update(self._hit, action=w, fallen=terminated)
+        info.update(self._hit, action=w, fallen=terminated)   # action: the velocity target sent
+        if self.waist_action == "acceleration":
+            info["waist_acceleration"] = a
         return obs, reward, terminated, truncated, info
 
     def close(self) -> None:
