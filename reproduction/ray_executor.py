@@ -186,10 +186,23 @@ def _kill_group(proc: subprocess.Popen) -> None:
     proc.wait()
 
 
+def hyperparameter_files(spec: RunSpec) -> dict[str, str]:
+    """The YAML files of a run's own hyperparameter directory (ablations, the verdict map), by
+    path inside it: they travel with the task, as no node but the driver has that directory."""
+    if not spec.hyperparams:
+        return {}
+    base = Path(spec.hyperparams)
+    return {str(f.relative_to(base)): f.read_text() for f in sorted(base.glob("*/*.yaml"))}
+
+
 def train_task(spec: RunSpec, engine: str | None, train_module: str, store: Any,
-               snapshot_every_s: float) -> dict:
+               snapshot_every_s: float, hp_files: dict[str, str] | None = None) -> dict:
     """One run on whatever node this lands on (a Ray task): resume from the store's newest
-    copy, train with an embedded server, ship checkpoints; returns rc, status, log, node."""
+    copy, train with an embedded server, ship checkpoints; returns rc, status, log, node.
+    ``hp_files``: the run's hyperparameter directory (``hyperparameter_files``), written into
+    the task's scratch directory and used from there."""
+    import dataclasses
+
     import ray
 
     if threading.current_thread() is threading.main_thread():
@@ -204,6 +217,11 @@ def train_task(spec: RunSpec, engine: str | None, train_module: str, store: Any,
     work = Path(tempfile.mkdtemp(prefix="drl-run-", dir=os.environ.get("DRL_RAY_WORKDIR") or None))
     out = work / f"{spec.task}-{spec.algo}-seed{spec.seed}"
     out.mkdir()
+    if hp_files:
+        for rel, text in hp_files.items():
+            (work / "hyperparams" / rel).parent.mkdir(parents=True, exist_ok=True)
+            (work / "hyperparams" / rel).write_text(text)
+        spec = dataclasses.replace(spec, hyperparams=str(work / "hyperparams"))
     proc: subprocess.Popen | None = None
 
     def ship() -> bool:
@@ -498,7 +516,7 @@ class _Grid:
 
     def _submit(self, spec: RunSpec, resume: bool) -> None:
         ref = self.train.remote(spec, self.ex.engine, self.ex.train_module, self.store,
-                                self.ex.snapshot_every_s)
+                                self.ex.snapshot_every_s, hyperparameter_files(spec))
         self.pending[ref] = (spec, resume)
         self.submitted[spec.name] = self.submitted.get(spec.name, 0) + 1
 

@@ -406,3 +406,23 @@ def test_a_failed_run_reports_its_exit_code(local_ray, tmp_path):
         pipeline.run_all(tmp_path, SPECS[:1], progress=False, executor=ex)
     assert f"{SPECS[0].name} failed (exit 1, " in str(exc.value), str(exc.value)
     assert "No module named reproduction.no_such_trainer" in str(exc.value)
+
+
+def test_a_runs_own_hyperparameter_directory_travels_with_its_task(tmp_path):
+    """Ablation and verdict-map runs name a hyperparameter directory only the driver has: its
+    files go with the task (no shared filesystem), and the trainer validates them there."""
+    from client import hparams
+    from reproduction.ray_executor import hyperparameter_files
+    src = hparams.hyperparams_dir() / "cart_table" / "ddpg.yaml"
+    (tmp_path / "hp" / "cart_table").mkdir(parents=True)
+    (tmp_path / "hp" / "cart_table" / "ddpg.yaml").write_text(src.read_text().replace(
+        "gamma: {value: 0.99", "gamma: {value: 0.95"))
+    spec = runs.RunSpec("cart-table-1", "ddpg", 1, 3, 30, str(tmp_path / "hp"))
+    files = hyperparameter_files(spec)
+    assert list(files) == ["cart_table/ddpg.yaml"]
+    node = tmp_path / "node" / "hyperparams"          # what train_task writes on the far node
+    for rel, text in files.items():
+        (node / rel).parent.mkdir(parents=True, exist_ok=True)
+        (node / rel).write_text(text)
+    assert hparams.load("cart_table", "ddpg", node).params["gamma"] == 0.95
+    assert hyperparameter_files(runs.RunSpec("cart-table-1", "ddpg", 1, 3, 30)) == {}
