@@ -254,16 +254,11 @@ def main(argv: list[str] | None = None) -> int:
     t0 = time.monotonic()
     print(f"ablation {args.study}: {len(variants)} variants × {len(seeds)} seeds = "
           f"{len(variants) * len(seeds)} runs", flush=True)
-    try:
-        for v, specs in [] if args.no_run else plans:
-            vroot = runs.scale_root(args.scale, variant_dir(args.root, args.study, v))
-            pipeline.run_all(vroot, specs, jobs=args.jobs, progress=not args.no_progress)
-    except pipeline.PipelineError as exc:
-        print(f"pipeline failed: {exc}", file=sys.stderr)
-        return 1
-    except KeyboardInterrupt:
-        print("interrupted; run the same command again to resume", file=sys.stderr)
-        return 130
+    batches = [(runs.scale_root(args.scale, variant_dir(args.root, args.study, v)), specs)
+               for v, specs in ([] if args.no_run else plans)]
+    code = pipeline.run_roots(batches, jobs=args.jobs, progress=not args.no_progress)
+    if code:
+        return code
     table = evaluate(args.root, args.study, variants, args.scale, seeds)
     header = [f"scale: {args.scale}; seeds {', '.join(map(str, seeds))}; "
               f"runs under `{Path(args.root) / 'ablation' / args.study}`",

@@ -187,6 +187,21 @@ def run_all(root: Path, run_specs: list[RunSpec], jobs: int | None = None,
         return _run_locked(root, run_specs, runner, progress)
 
 
+def run_roots(batches: list[tuple[Path, list[RunSpec]]], **options) -> int:
+    """``run_all`` on each (root, specs) in turn, as a command does it: 0 when all are complete,
+    1 (the failure said) or 130 (interrupted: rerun to resume). ``options`` go to ``run_all``."""
+    try:
+        for root, specs in batches:
+            run_all(root, specs, **options)
+    except PipelineError as exc:
+        print(f"pipeline failed: {exc}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        print("interrupted; run the same command again to resume", file=sys.stderr)
+        return 130
+    return 0
+
+
 @contextlib.contextmanager
 def signals_held():
     """Hold SIGINT and SIGTERM until the block is done, then raise KeyboardInterrupt.

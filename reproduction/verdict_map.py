@@ -490,19 +490,13 @@ def main(argv: list[str] | None = None) -> int:
           f"({todo} to make); estimated {seconds / 60:.0f} min on {workers} worker(s), "
           "from the measured time of runs on disk", flush=True)
     t0 = time.monotonic()
-    try:
-        by_root: dict[Path, list[runs.RunSpec]] = {}
-        for r, s in sorted(every, key=lambda x: (str(x[0]), x[1].name)):
-            by_root.setdefault(r, []).append(s)
-        for root, specs in ([] if args.no_run else by_root.items()):
-            pipeline.run_all(root, specs, jobs=args.jobs, executor=args.executor,
-                             progress=not args.no_progress)
-    except pipeline.PipelineError as exc:
-        print(f"pipeline failed: {exc}", file=sys.stderr)
-        return 1
-    except KeyboardInterrupt:
-        print("interrupted; run the same command again to resume", file=sys.stderr)
-        return 130
+    by_root: dict[Path, list[runs.RunSpec]] = {}
+    for r, s in sorted(every, key=lambda x: (str(x[0]), x[1].name)):
+        by_root.setdefault(r, []).append(s)
+    code = pipeline.run_roots([] if args.no_run else list(by_root.items()), jobs=args.jobs,
+                              executor=args.executor, progress=not args.no_progress)
+    if code:
+        return code
     rows, learn = [], []
     for c in configs:
         claims, lrn = evaluate(c, plans[c.name], families, args.root, args.scale)

@@ -141,6 +141,13 @@ def _wait_rows(csv_path: Path, rows: int, proc: subprocess.Popen, timeout: float
     raise AssertionError("no progress")
 
 
+def _start_trainer(out: Path, address: str, episodes: int = 200) -> subprocess.Popen:
+    """A trainer subprocess on an existing server (stderr piped, for its last line)."""
+    return subprocess.Popen(_train_cmd(out, episodes, ["--sim", address]), cwd=REPO,
+                            env={**os.environ, "PYTHONPATH": str(REPO)},
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+
+
 def test_resume_after_sigkill_counts_every_episode_once(server, tmp_path):
     out, n = tmp_path / "run", 14
     env = {**os.environ, "PYTHONPATH": str(REPO)}
@@ -170,9 +177,7 @@ def test_dead_server_stops_with_code_3_and_resumable_checkpoint(tmp_path):
     from client.transport import SimServerProcess
     srv = SimServerProcess(scene="cart_table", engine="reference", dt=0.01)
     out = tmp_path / "run"
-    env = {**os.environ, "PYTHONPATH": str(REPO)}
-    proc = subprocess.Popen(_train_cmd(out, 200, ["--sim", srv.address]), cwd=REPO, env=env,
-                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    proc = _start_trainer(out, srv.address)
     try:
         _wait_rows(out / "episodes.csv", 2, proc)
         srv.process.kill()
@@ -191,9 +196,7 @@ def test_dead_server_stops_with_code_3_and_resumable_checkpoint(tmp_path):
 
 def test_sigterm_is_a_clean_interrupted_stop(server, tmp_path):
     out = tmp_path / "run"
-    env = {**os.environ, "PYTHONPATH": str(REPO)}
-    proc = subprocess.Popen(_train_cmd(out, 200, ["--sim", server.address]), cwd=REPO, env=env,
-                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    proc = _start_trainer(out, server.address)
     _wait_rows(out / "episodes.csv", 2, proc)
     proc.send_signal(signal.SIGTERM)
     _, err = proc.communicate(timeout=60)
@@ -206,9 +209,7 @@ def test_sigterm_is_a_clean_interrupted_stop(server, tmp_path):
 
 def test_second_trainer_on_a_live_run_is_refused_and_changes_nothing(server, tmp_path, capsys):
     out = tmp_path / "run"
-    env = {**os.environ, "PYTHONPATH": str(REPO)}
-    proc = subprocess.Popen(_train_cmd(out, 200, ["--sim", server.address]), cwd=REPO, env=env,
-                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    proc = _start_trainer(out, server.address)
     try:
         _wait_rows(out / "episodes.csv", 2, proc)
         before = json.loads((out / "run.json").read_text())
