@@ -394,8 +394,11 @@ def summary_lines(table: pd.DataFrame, configs: list[Configuration]) -> tuple[li
         if len(default):
             d = default.verdict.iloc[0]
             for r in t[(t.configuration != DEFAULT) & (t.verdict != d)].itertuples():
-                flips.append(f"`{r.configuration}` turns **{claim}** from {d} to {r.verdict}")
-    return per_claim, flips
+                flips.append((r.verdict != "inconclusive" and d != "inconclusive",
+                              f"`{r.configuration}` turns **{claim}** from {d} to {r.verdict}"))
+    # decisive flips first: to or from "inconclusive" only says more runs are needed
+    flips.sort(key=lambda f: not f[0])
+    return per_claim, [("" if decisive else "(undecided) ") + text for decisive, text in flips]
 
 
 def report(table: pd.DataFrame, learn: pd.DataFrame, configs: list[Configuration], out: Path,
@@ -418,7 +421,10 @@ def report(table: pd.DataFrame, learn: pd.DataFrame, configs: list[Configuration
             cells.append(SHORT[c.verdict.iloc[0]] if len(c) else "")
         md.append(f"| {claim} | " + " | ".join(cells) + " |")
     per_claim, flips = summary_lines(table, configs)
-    md += ["", "## What flips a verdict", ""]
+    md += ["", "## What flips a verdict", "",
+           "Against the default's verdict; a change to or from *inconclusive* is marked "
+           "(undecided): the runs there cannot decide either way, and the intervals say how "
+           "many more would.", ""]
     md += [f"- {f}" for f in flips] or ["- nothing: every configuration gives the default's verdicts"]
     md += ["", "## Per claim", ""] + [f"- {line}" for line in per_claim]
     if len(learn):
