@@ -16,7 +16,7 @@ $(STAMP): setup.cfg pyproject.toml
 
 # `make test` also installs the optional extras whose tests run in CI (each extra's tests say
 # so); the default install, `make figure-9` among them, never needs them.
-TEST_EXTRAS := test,crosscheck,ray,video
+TEST_EXTRAS := test,crosscheck,ray,video,mujoco
 COMMA := ,
 EXTRAS_STAMP := $(VENV)/.extras-$(subst $(COMMA),-,$(TEST_EXTRAS))
 
@@ -93,3 +93,19 @@ $(VIDEO_STAMP): $(STAMP)
 .PHONY: video
 video: $(VIDEO_STAMP)
 	$(PY) -m reproduction.video --out results $(if $(SIM),--sim $(firstword $(subst $(COMMA), ,$(SIM)))) $(if $(SIM_KEYS),--sim-keys $(SIM_KEYS)) $(VIDEO_ARGS)
+
+# The transfer matrix (issue 13, reproduction/transfer.py, docs/engines.md): each classical
+# controller and each trained biped agent (the runs `make figure-13` left, on pybullet and with
+# ENGINE=mujoco; TRANSFER_AGENTS="DIR ..." chooses others) evaluated on every engine under the
+# perturbations a real robot brings. Needs the `mujoco` extra, installed here on first use.
+# SCALE=smoke: the 4 smoke impacts per cell (CI); paper: the 112 of the fall-probability sweep.
+TRANSFER_OUT := $(if $(filter smoke,$(SCALE)),results/smoke,results)
+TRANSFER_MUJOCO := $(if $(filter smoke,$(SCALE)),results/engine-mujoco/smoke,results/engine-mujoco)
+TRANSFER_AGENTS ?= $(wildcard $(TRANSFER_OUT)/runs/biped/*/seed* $(TRANSFER_MUJOCO)/runs/biped/*/seed*)
+MUJOCO_STAMP := $(VENV)/.extras-mujoco
+$(MUJOCO_STAMP): $(STAMP)
+	$(PY) -m pip install --quiet -e '.[mujoco]'
+	touch $@
+.PHONY: transfer
+transfer: $(MUJOCO_STAMP)
+	$(PY) -m reproduction.transfer --scale '$(SCALE)' --out $(TRANSFER_OUT) $(if $(TRANSFER_AGENTS),--agent $(TRANSFER_AGENTS))

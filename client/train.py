@@ -51,7 +51,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     p.add_argument("--sim-keys", metavar="DIR",
                    help="CURVE keys for a --sim server run with --curve: DIR holds server.key and "
                         "client.key_secret (from 'sim-server keygen')")
-    p.add_argument("--engine", default="pybullet", choices=("pybullet", "reference"),
+    p.add_argument("--engine", default="pybullet", choices=("pybullet", "reference", "mujoco"),
                    help="engine of the embedded server (ignored with --sim)")
     p.add_argument("--out", required=True, help="output directory")
     p.add_argument("--hyperparams", default=None, metavar="DIR",

@@ -61,7 +61,9 @@ def parse(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--sim-keys", default=env.get("SIM_KEYS") or None, metavar="DIR",
                    help="CURVE keys for the --sim servers (run with --curve): server.key and "
                         "client.key_secret, from 'sim-server keygen'")
-    p.add_argument("--engine", default=env.get("ENGINE") or None)
+    p.add_argument("--engine", default=env.get("ENGINE") or None,
+                   help="engine of the embedded servers (default pybullet); runs of another "
+                        "engine live under results/engine-<name>/")
     p.add_argument("--executor", default=env.get("EXECUTOR") or "local", choices=["local", "ray"],
                    help="where runs execute: this machine, or Ray (RAY_ADDRESS, else a local "
                         "instance; needs pip install -e '.[ray]')")
@@ -84,7 +86,7 @@ def main(argv: list[str] | None = None) -> int:
     signal.signal(signal.SIGINT, signal.default_int_handler)
     args = parse(argv)
     group, wanted = TARGETS[args.target]
-    root = runs.scale_root(args.scale, args.root)
+    root = runs.scale_root(args.scale, args.root, args.engine)
     sims = _csv(args.sim)
     if args.sim_keys:
         if not sims:
@@ -121,6 +123,8 @@ def main(argv: list[str] | None = None) -> int:
               + (f" (missing: {', '.join(s.name for s in gone)})" if gone else ""),
               "episodes × max steps per run: " + ", ".join(
                   sorted({f"{s.algo} {s.episodes}×{s.max_steps}" for s in specs}))]
+    if args.engine and not sims:
+        header.append(f"engine of the embedded servers: {args.engine}")
     if args.scale == "paper":
         header += [f"{s.algo} on {s.task}: {runs.scale_sources(s.task, s.algo)}"
                    for s in specs if s.seed == specs[0].seed and s.task == specs[0].task]

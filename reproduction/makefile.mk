@@ -4,6 +4,9 @@
 #                 [SEEDS=N]       (seeds 1..N instead of the paper's 3 or 5 runs)
 #                 [EXECUTOR=ray]  (one Ray task per run: on the cluster at RAY_ADDRESS=host:port,
 #                                  else on a local Ray instance; needs pip install -e '.[ray]')
+#                 [ENGINE=mujoco] (the embedded servers' engine, pybullet by default; mujoco
+#                                  needs pip install -e '.[mujoco]'; runs of another engine
+#                                  live apart, under results/engine-<name>/)
 #   make figure-9-extended / figure-13-extended: SAC (an extension, not in the paper) beside
 #                 DDPG (and MB-MPC on the biped); a report results/figure-*-extended.md, no diff
 # Finished runs under results/runs/ (results/smoke/runs/ for SCALE=smoke) are reused and
@@ -15,6 +18,7 @@ SIM_KEYS ?=
 SEEDS ?=
 EXECUTOR ?=
 RAY_ADDRESS ?=
+ENGINE ?=
 REPRO_FIGURES := figure-9 figure-10 figure-11 figures-cart-table figure-13 figure-14 \
                  figure-9-extended figure-13-extended
 
@@ -22,4 +26,4 @@ REPRO_FIGURES := figure-9 figure-10 figure-11 figures-cart-table figure-13 figur
 
 # Passed explicitly so values from the environment and from the command line both count.
 $(REPRO_FIGURES): $(STAMP)
-	SCALE='$(SCALE)' JOBS='$(JOBS)' SIM='$(SIM)' SIM_KEYS='$(SIM_KEYS)' SEEDS='$(SEEDS)' EXECUTOR='$(EXECUTOR)' RAY_ADDRESS='$(RAY_ADDRESS)' $(PY) -m reproduction $@
+	SCALE='$(SCALE)' JOBS='$(JOBS)' SIM='$(SIM)' SIM_KEYS='$(SIM_KEYS)' SEEDS='$(SEEDS)' EXECUTOR='$(EXECUTOR)' RAY_ADDRESS='$(RAY_ADDRESS)' ENGINE='$(ENGINE)' $(PY) -m reproduction $@

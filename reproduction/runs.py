@@ -70,9 +70,13 @@ class RunSpec:
         return TASKS[self.task].family.name
 
 
-def scale_root(scale: str, root: Path | None = None) -> Path:
-    """Smoke runs get their own tree so they can never be mistaken for paper-scale ones."""
+def scale_root(scale: str, root: Path | None = None, engine: str | None = None) -> Path:
+    """Smoke runs get their own tree so they can never be mistaken for paper-scale ones; so do
+    runs trained on an engine other than the default pybullet (``engine-<name>/``), which would
+    otherwise be reused as, and drawn with, pybullet's."""
     base = Path(root) if root is not None else RESULTS
+    if engine not in (None, "", "pybullet"):
+        base = base / f"engine-{engine}"
     if scale == "paper":
         return base
     if scale == "smoke":

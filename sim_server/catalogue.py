@@ -16,29 +16,35 @@ SCENES: dict[str, dict[str, str]] = {
     "cart_table": {
         "pybullet": "sim_server.scenes.cart_table_pybullet:PybulletCartTable",
         "reference": "sim_server.scenes.cart_table_reference:ReferenceCartTable",
+        "mujoco": "sim_server.scenes.cart_table_mujoco:MujocoCartTable",
     },
     "biped": {
         "pybullet": "sim_server.scenes.biped_pybullet:PybulletBiped",
+        "mujoco": "sim_server.scenes.biped_mujoco:MujocoBiped",
     },
 }
 
 # Scenes that hold several independent instances in one engine (``sim-server --instances N``,
 # docs/protocol.md, Instances and batches): scene -> {engine: "module:Class"}. One instance is
-# always the class above, unchanged.
+# always the class above, unchanged. MuJoCo carries several bipeds, not yet several cart-tables
+# (docs/engines.md).
 INSTANCE_SCENES: dict[str, dict[str, str]] = {
     "cart_table": {
         "pybullet": "sim_server.scenes.cart_table_instances_pybullet:PybulletCartTableInstances",
         "reference": "sim_server.scenes.cart_table_instances:ReferenceCartTableInstances",
     },
     "biped": {
-        "pybullet": "sim_server.scenes.biped_instances:PybulletBipedInstances",
+        "pybullet": "sim_server.scenes.biped_pybullet:PybulletBipedInstances",
+        "mujoco": "sim_server.scenes.biped_mujoco:MujocoBipedInstances",
     },
 }
 # Resident memory per instance (MiB), by (scene, engine). Cart-table, measured on 64 instances: a
 # pybullet DIRECT client costs ~28 MiB and carries 4 instances; a reference instance is a few
-# rows of numbers and objects. Biped, measured on 9: one DIRECT client per instance, ~35 MiB.
+# rows of numbers and objects. Biped, measured on 9: one DIRECT client per instance, ~35 MiB;
+# one MjModel/MjData per instance, ~0.6 MiB.
 INSTANCE_MEMORY_MIB: dict[tuple[str, str], float] = {
-    ("cart_table", "pybullet"): 7.5, ("cart_table", "reference"): 0.01, ("biped", "pybullet"): 35.0}
+    ("cart_table", "pybullet"): 7.5, ("cart_table", "reference"): 0.01, ("biped", "pybullet"): 35.0,
+    ("biped", "mujoco"): 0.6}
 MAX_INSTANCES = 100_000  # beyond this, paths (/Table[k]) and object lists get slow, not useful
 
 # engine -> the ``sim.physics_*`` constant ``sim.getInt32Param(sim.intparam_dynamic_engine)``
@@ -46,6 +52,7 @@ MAX_INSTANCES = 100_000  # beyond this, paths (/Table[k]) and object lists get s
 ENGINE_CONSTANTS: dict[str, str] = {
     "pybullet": "physics_bullet",
     "reference": "physics_reference",  # our extension (see sim_server.constants)
+    "mujoco": "physics_mujoco",  # CoppeliaSim 4.x lists MuJoCo as engine 4
 }
 
 

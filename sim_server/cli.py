@@ -18,7 +18,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--scene", default="cart_table", choices=scene_names(),
                    help="scene to load (default: cart_table)")
     p.add_argument("--engine", default="pybullet", choices=engine_names(),
-                   help="physics engine (default: pybullet; 'reference' = exact cart-table integrator)")
+                   help="physics engine (default: pybullet; 'reference' = exact cart-table "
+                        "integrator; 'mujoco' needs pip install -e '.[mujoco]')")
     p.add_argument("--bind", default="tcp://127.0.0.1:23000",
                    help="ZeroMQ endpoint (default: loopback only, tcp://127.0.0.1:23000; "
                         "port 0 or * picks a free port; tcp://0.0.0.0:PORT serves other machines, "

@@ -19,6 +19,14 @@ def pybullet_server():
         yield srv
 
 
+@pytest.fixture(scope="module")
+def mujoco_server():
+    """The cart-table on MuJoCo (the optional ``mujoco`` extra; skipped without it)."""
+    pytest.importorskip("mujoco")
+    with SimServerProcess(scene="cart_table", engine="mujoco") as srv:
+        yield srv
+
+
 @pytest.fixture
 def sim(reference_server):
     """Our transport's ``sim`` namespace; the simulation is stopped again afterwards."""
@@ -31,11 +39,14 @@ def sim(reference_server):
 
 
 @pytest.fixture
-def official(reference_server):
-    """The unmodified PyPI client ``coppeliasim-zmqremoteapi-client`` (2.0.4)."""
+def official(request):
+    """The unmodified PyPI client ``coppeliasim-zmqremoteapi-client`` (2.0.4) on the reference
+    cart-table, or on the engine a test names with ``parametrize("official", [...],
+    indirect=True)``: the conformance checks run unchanged against every engine."""
     from coppeliasim_zmqremoteapi_client import RemoteAPIClient
 
-    host, port = reference_server.address.rsplit("//", 1)[1].rsplit(":", 1)
+    server = request.getfixturevalue(f"{getattr(request, 'param', 'reference')}_server")
+    host, port = server.address.rsplit("//", 1)[1].rsplit(":", 1)
     client = RemoteAPIClient(host, int(port))
     sim = client.require("sim")
     sim.stopSimulation()

@@ -25,9 +25,13 @@ G = 9.81
 HEAVIEST_KG = 4.7  # heaviest ball of the fall-probability sweep
 
 
-@pytest.fixture(scope="module")
-def server():
-    with SimServerProcess(scene="biped", engine="pybullet", dt=0.01) as srv:
+@pytest.fixture(scope="module", params=["pybullet", "mujoco"])
+def server(request):
+    """The biped on each engine (MuJoCo: the optional ``mujoco`` extra; skipped without it):
+    every test here runs unchanged against both."""
+    if request.param == "mujoco":
+        pytest.importorskip("mujoco")
+    with SimServerProcess(scene="biped", engine=request.param, dt=0.01) as srv:
         yield srv
 
 
@@ -64,6 +68,33 @@ def test_aliases_and_parameters(sim):
     sim.startSimulation()
     with pytest.raises(Exception, match="stopped"):
         _call(sim, "setParameter@Robot", "ball_mass", 1.0)
+    sim.stopSimulation()
+
+
+def test_official_client_drives_the_biped(server):
+    """The unmodified PyPI client: aliases, object types, force sensors, signals and the scene's
+    script functions, as a CoppeliaSim user would call them."""
+    from coppeliasim_zmqremoteapi_client import RemoteAPIClient
+
+    host, port = server.address.rsplit("//", 1)[1].rsplit(":", 1)
+    sim = RemoteAPIClient(host, int(port)).require("sim")
+    sim.stopSimulation()
+    assert sim.getInt32Param(sim.intparam_dynamic_engine) == getattr(
+        sim, {"pybullet": "physics_bullet", "mujoco": "physics_mujoco"}[server.engine])
+    waist, left = sim.getObject("/waist"), sim.getObject("/leftFootSensor")
+    assert sim.getObjectType(waist) == sim.object_joint_type
+    assert sim.getObjectAlias(left, 2) == "/Pelvis/leftHip/leftThigh/leftKnee/leftShank/leftAnkle/leftAnkleBlock/leftFootSensor"
+    sim.setStepping(True)
+    sim.startSimulation()
+    sim.step()
+    result, force, torque = sim.readForceSensor(left)
+    assert result == 1 and force[2] > 100.0 and len(torque) == 3
+    obs = sim.callScriptFunction("envStep@Robot", sim.scripttype_childscript, 1.0)
+    assert set(obs) >= {"t", "hit", "fL", "tL", "fR", "tR", "pL", "pR", "waist", "pelvisQuat"}
+    assert obs["t"] == pytest.approx(0.02) and obs["waist"][1] > 0.0  # the waist moves forward
+    obs = sim.callScriptFunction("stepUntilHit@Robot", sim.scripttype_childscript, 200)
+    assert obs["hit"] == 1 and sim.getInt32Signal("ballHit") == 1
+    assert 0.4 < sim.getFloatSignal("ballHitTime") < 1.0
     sim.stopSimulation()
 
 
@@ -220,10 +251,13 @@ def test_env_reset_after_hit_and_reproducible(env):
     assert 0.0 < px <= half_l + 1e-2 and abs(py) <= half_w + 1e-2
 
 
-def test_first_reset_of_a_fresh_server_equals_later_ones():
+@pytest.mark.parametrize("engine", ["pybullet", "mujoco"])
+def test_first_reset_of_a_fresh_server_equals_later_ones(engine):
     """Regression: the first seeded reset after the server started used to differ (5th digit)
     from every later one; an episode in between (the heaviest ball, a fall) must not matter."""
-    e = BipedEnv(zmp_unit="m")
+    if engine == "mujoco":
+        pytest.importorskip("mujoco")
+    e = BipedEnv(zmp_unit="m", engine=engine)
     try:
         first, _ = e.reset(seed=3, options={"ball_mass": 3.0})
         again, _ = e.reset(seed=3, options={"ball_mass": 3.0})
@@ -300,3 +334,75 @@ def test_fall_probability_batched_rows_equal_one_at_a_time(tmp_path):
         assert fp.main(["--smoke", "--out", str(out), *flag]) == 0
     assert ((tmp_path / "batched" / "fall-probability.csv").read_text()
             == (tmp_path / "one" / "fall-probability.csv").read_text())
+
+
+def test_engine_gap_smoke(tmp_path):
+    """``reproduction.engine_gap --smoke``: the 4 smoke impacts on pybullet and MuJoCo, both
+    strategies, each engine on its own server. These impacts lie far from the thresholds
+    (3.0 kg ≈ 16 N·s stands, 4.7 kg ≈ 25 N·s falls, docs/engines.md), so the engines agree on
+    every fall there; the report and CSV are written."""
+    pytest.importorskip("mujoco")
+    import csv
+
+    from reproduction import engine_gap
+
+    assert engine_gap.main(["--smoke", "--out", str(tmp_path)]) == 0
+    with open(tmp_path / "engine-gap.csv", newline="") as f:
+        rows = list(csv.DictReader(f))
+    assert len(rows) == 2 * 2 * 4 and {r["engine"] for r in rows} == {"pybullet", "mujoco"}
+    report = (tmp_path / "engine-gap.md").read_text()
+    assert "The engines agree on every fall." in report
+    assert "| locked | 4 | 2 | 2 | 4/4 |" in report
+
+
+def test_scene_perturbations_change_the_robot_and_are_reported(sim, server):
+    """``mass_scale`` and ``foot_friction`` (the transfer matrix's link masses and friction):
+    settable while stopped, reported by getParameters, and they act: standing, the sensors carry
+    the scaled weight."""
+    prm = _call(sim, "getParameters@Robot")
+    assert prm["mass_scale"] == 1.0 and prm["foot_friction"] == 1.0
+    try:
+        sim.stopSimulation()
+        _call(sim, "setParameter@Robot", "mass_scale", 1.1)
+        _call(sim, "setParameter@Robot", "foot_friction", 0.5)
+        scaled = _call(sim, "getParameters@Robot")
+        assert scaled["total_mass"] == pytest.approx(1.1 * prm["total_mass"])
+        _restart(sim, ball_mass=0.0)
+        for _ in range(100):
+            sim.step()
+        _, f_r, _ = sim.readForceSensor(sim.getObject("/rightFootSensor"))
+        _, f_l, _ = sim.readForceSensor(sim.getObject("/leftFootSensor"))
+        assert f_r[2] + f_l[2] == pytest.approx(scaled["mass_above_sensors"] * G, rel=0.02)
+        with pytest.raises(Exception, match="invalid value"):
+            sim.stopSimulation()
+            _call(sim, "setParameter@Robot", "mass_scale", 0.0)
+    finally:
+        sim.stopSimulation()
+        _call(sim, "setParameter@Robot", "mass_scale", 1.0)
+        _call(sim, "setParameter@Robot", "foot_friction", 1.0)
+        _call(sim, "setParameter@Robot", "ball_mass", prm["ball_mass"])
+
+
+def test_transfer_matrix_smoke(tmp_path):
+    """``make transfer SCALE=smoke``'s path, narrowed to stay quick: the locked waist and a
+    freshly trained DDPG agent, on both engines, nominal and one step of delay and a lighter
+    robot; the table, the headline and the heatmap are written."""
+    pytest.importorskip("mujoco")
+    import csv
+
+    from client import train
+    from reproduction import transfer
+
+    agent = tmp_path / "ddpg"
+    assert train.main(["--algo", "ddpg", "--task", "biped", "--seed", "1", "--episodes", "1",
+                       "--max-episode-steps", "5", "--out", str(agent), "--no-progress"]) == 0
+    out = tmp_path / "t"
+    assert transfer.main(["--scale", "smoke", "--out", str(out), "--strategies", "locked",
+                          "--perturbations", "nominal,delay,mass-10", "--agent", str(agent)]) == 0
+    with open(out / "transfer.csv", newline="") as f:
+        rows = list(csv.DictReader(f))
+    assert len(rows) == 2 * 3 * 2 * 4  # engines × perturbations × strategies × impacts
+    assert {(r["strategy"], r["trained_on"]) for r in rows} == {("locked", "–"), ("ddpg", "pybullet")}
+    report = (out / "transfer.md").read_text()
+    assert "| locked | – | " in report and "Degrades least" in report and "mujoco / delay" in report
+    assert (out / "transfer.png").stat().st_size > 0

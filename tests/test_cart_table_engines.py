@@ -3,7 +3,9 @@
 Agreement tolerance (pybullet vs reference, 1 s from 1°): 1e-3 rad and 1e-3 m. The reference is
 RK4 and converged to ~3e-11 (checked against a 4× finer step), so the gap is pybullet's
 semi-implicit Euler, first order in its 0.5 ms substep: measured ~2e-4 rad unforced and ~7e-4 rad
-with ±5 N steps (the tilt then reaches ~40°, far outside the env's ±15°).
+with ±5 N steps (the tilt then reaches ~40°, far outside the env's ±15°). MuJoCo (the optional
+``mujoco`` extra; skipped without it) integrates with RK4 at the reference's own 2.5 ms step and
+meets the same tolerance by far: measured ~5e-13 rad; it is held to ``TOL_MUJOCO`` as well.
 """
 from __future__ import annotations
 
@@ -29,11 +31,25 @@ from sim_server.scenes.cart_table_reference import ReferenceCartTable
 DT = 0.01  # s, the paper's step
 PIVOT, TABLE, SLIDER, CART = 0, 1, 2, 3
 TOL_THETA, TOL_X = 1e-3, 1e-3  # rad, m (see module docstring)
+TOL_MUJOCO = 1e-9  # rad and m: the same scheme and step as the reference, so rounding only
 FIFTEEN = math.radians(15.0)
 
 
-@pytest.fixture(params=["reference", "pybullet"])
+def _mujoco_cart_table(**kwargs):
+    pytest.importorskip("mujoco")
+    from sim_server.scenes.cart_table_mujoco import MujocoCartTable
+
+    return MujocoCartTable(**kwargs)
+
+
+# Engines compared with the reference: (name, constructor taking params=, tolerance on θ and x).
+COMPARED = [("pybullet", PybulletCartTable, TOL_THETA), ("mujoco", _mujoco_cart_table, TOL_MUJOCO)]
+
+
+@pytest.fixture(params=["reference", "pybullet", "mujoco"])
 def engine(request):
+    if request.param == "mujoco":
+        pytest.importorskip("mujoco")
     e = create_engine(request.param, "cart_table")
     yield e
     e.close()
@@ -56,40 +72,43 @@ def run(engine, theta0: float, forces, x0: float = 0.0) -> np.ndarray:
 STEPS = [5.0] * 20 + [-5.0] * 20 + [5.0] * 20 + [-5.0] * 20 + [0.0] * 20  # N, 1 s
 
 
+@pytest.mark.parametrize("name, make, tol", COMPARED, ids=[c[0] for c in COMPARED])
 @pytest.mark.parametrize("profile", ["zero", "steps"])
-def test_engines_agree_over_one_second(profile):
+def test_engines_agree_over_one_second(profile, name, make, tol):
     forces = [0.0] * 100 if profile == "zero" else STEPS
     ref = run(ReferenceCartTable(), math.radians(1.0), forces)
-    pb_engine = PybulletCartTable()
-    pb = run(pb_engine, math.radians(1.0), forces)
-    err_theta = np.abs(pb[:, 0] - ref[:, 0]).max()
-    err_x = np.abs(pb[:, 2] - ref[:, 2]).max()
-    print(f"{profile}: max |Δθ| = {err_theta:.2e} rad, max |Δx| = {err_x:.2e} m")
-    assert err_theta < TOL_THETA and err_x < TOL_X
+    other = run(make(), math.radians(1.0), forces)
+    err_theta = np.abs(other[:, 0] - ref[:, 0]).max()
+    err_x = np.abs(other[:, 2] - ref[:, 2]).max()
+    print(f"{name} {profile}: max |Δθ| = {err_theta:.2e} rad, max |Δx| = {err_x:.2e} m")
+    assert err_theta < tol and err_x < tol
     assert abs(ref[-1, 0]) > math.radians(5)  # the comparison covers a real fall, not rest
 
 
-def test_engines_agree_with_strong_rolling_resistance():
-    # Guards the viscous model in both engines (c = 2 N·s/m makes it matter).
+@pytest.mark.parametrize("name, make, tol", COMPARED, ids=[c[0] for c in COMPARED])
+def test_engines_agree_with_strong_rolling_resistance(name, make, tol):
+    # Guards the viscous model in every engine (c = 2 N·s/m makes it matter).
     prm = CartTableParams(rolling_resistance=2.0)
     forces = [10.0] * 10 + [0.0] * 40
     ref = run(ReferenceCartTable(params=prm), 0.02, forces)
-    pb = run(PybulletCartTable(params=prm), 0.02, forces)
+    other = run(make(params=prm), 0.02, forces)
     free = run(ReferenceCartTable(), 0.02, forces)
-    assert np.abs(pb[:, 2] - ref[:, 2]).max() < TOL_X
+    assert np.abs(other[:, 2] - ref[:, 2]).max() < tol
     assert np.abs(free[:, 2] - ref[:, 2]).max() > 10 * TOL_X
 
 
-def test_poses_and_velocities_agree():
-    ref, pb = ReferenceCartTable(), PybulletCartTable()
+@pytest.mark.parametrize("name, make, tol", COMPARED, ids=[c[0] for c in COMPARED])
+def test_poses_and_velocities_agree(name, make, tol):
+    ref, pb = ReferenceCartTable(), make()
     for e in (ref, pb):
         e.set_joint_position(PIVOT, 0.1)
         e.set_joint_position(SLIDER, 0.3)
         e.start()
         for _ in range(10):
             e.step(DT)
-    # Same geometry: pybullet's poses equal the reference formulas at pybullet's own joint state
-    # (to its float-precision link poses), and the engines agree within the trajectory tolerance.
+    # Same geometry: the engine's poses equal the reference formulas at its own joint state (to
+    # pybullet's float-precision link poses), and the engines agree within the trajectory
+    # tolerance.
     mirror = ReferenceCartTable()
     mirror.state = pb.cart_table_state()
     for h in range(4):
@@ -209,10 +228,11 @@ def test_zero_force_falls(degrees, low, high):
     assert fell is not None and low < fell < high
 
 
-def test_external_wrenches_agree():
-    """add_force_and_torque (world force at the COM, torque) acts the same in both engines."""
+@pytest.mark.parametrize("name, make, tol", COMPARED, ids=[c[0] for c in COMPARED])
+def test_external_wrenches_agree(name, make, tol):
+    """add_force_and_torque (world force at the COM, torque) acts the same in every engine."""
     outs = []
-    for e in (ReferenceCartTable(), PybulletCartTable(), ReferenceCartTable()):
+    for e in (ReferenceCartTable(), make(), ReferenceCartTable()):
         e.set_joint_position(PIVOT, 0.01)
         e.set_joint_position(SLIDER, 0.2)
         e.start()
@@ -224,8 +244,8 @@ def test_external_wrenches_agree():
             e.step(DT)
             states.append(e.cart_table_state())
         outs.append(np.array(states))
-    ref, pb, unpushed = outs
-    assert np.abs(pb[:, [0, 2]] - ref[:, [0, 2]]).max() < TOL_THETA
+    ref, other, unpushed = outs
+    assert np.abs(other[:, [0, 2]] - ref[:, [0, 2]]).max() < tol
     assert np.abs(unpushed[:, 0] - ref[:, 0]).max() > 0.1
 
 
@@ -274,12 +294,29 @@ def test_fresh_pybullet_contact_scene_first_run_equals_later_runs():
 
 
 def test_catalogue_lists_pairs_and_names_them_on_error():
-    assert engine_names() == ["pybullet", "reference"]
+    assert engine_names() == ["mujoco", "pybullet", "reference"]
     assert scene_names() == ["biped", "cart_table"]
     assert scene_names("reference") == ["cart_table"]
-    with pytest.raises(ValueError, match=r"cannot load scene 'biped'; available: pybullet/biped, "
-                                         r"pybullet/cart_table, reference/cart_table$"):
+    assert scene_names("mujoco") == ["biped", "cart_table"]
+    with pytest.raises(ValueError, match=r"cannot load scene 'biped'; available: mujoco/biped, "
+                                         r"mujoco/cart_table, pybullet/biped, pybullet/cart_table, "
+                                         r"reference/cart_table$"):
         create_engine("reference", "biped")
+    with pytest.raises(ValueError, match=r"scene 'cart_table' on engine 'mujoco' has one instance "
+                                         r"only"):
+        create_engine("mujoco", "cart_table", instances=2)
+
+
+def test_mujoco_missing_is_one_clear_error():
+    """Without the optional package, --engine mujoco fails at start with one sentence (how to
+    install it), not a traceback. A real server process, with ``mujoco`` hidden from import."""
+    code = ("import sys; sys.modules['mujoco'] = None\n"
+            "from sim_server.cli import main\n"
+            "sys.exit(main(['--engine', 'mujoco', '--bind', 'tcp://127.0.0.1:0']))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert out.returncode == 2
+    assert "the mujoco engine needs the 'mujoco' package" in out.stderr
+    assert "Traceback" not in out.stderr
 
 
 def test_reference_engine_needs_no_pybullet():

@@ -36,6 +36,17 @@ def ref_sim(reference_server):
 
 
 @pytest.fixture
+def mj_sim(mujoco_server):
+    """The same on the MuJoCo cart-table (skipped without the optional ``mujoco`` package)."""
+    with RemoteApiClient(mujoco_server.address, timeout_s=10.0) as client:
+        sim = client.require("sim")
+        sim.stopSimulation()
+        sim.loadScene("cart_table")
+        yield sim
+        sim.stopSimulation()
+
+
+@pytest.fixture
 def pb_sim(pybullet_server):
     with RemoteApiClient(pybullet_server.address, timeout_s=10.0) as client:
         sim = client.require("sim")
@@ -46,6 +57,7 @@ def pb_sim(pybullet_server):
 
 
 # --- the vendor examples' sequence ---------------------------------------------------------------
+@pytest.mark.parametrize("official", ["reference", "mujoco"], indirect=True)
 def test_vendor_sequence_blocking(official):
     _client, sim = official
     sim.loadScene("cart_table")
@@ -229,8 +241,10 @@ def test_lifetime_created_while_running_gone_removed_while_running_back(ref_sim)
     assert not sim.isHandle(again)
 
 
-def test_scene_objects_are_protected(ref_sim):
-    sim = ref_sim
+@pytest.mark.parametrize("engine_sim", ["ref_sim", "mj_sim"])
+def test_scene_objects_are_protected(request, engine_sim):
+    """The engines without created shapes: scene objects protected, shapes refused with why."""
+    sim = request.getfixturevalue(engine_sim)
     cart, table = sim.getObject("/Cart"), sim.getObject("/Table")
     dummy = sim.createDummy(0.01)
     with pytest.raises(RemoteApiError, match="object belongs to the scene: 'Cart' cannot be removed"):

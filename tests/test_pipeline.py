@@ -76,6 +76,14 @@ def _stop(proc: subprocess.Popen) -> None:
             proc.wait()
 
 
+def test_runs_of_another_engine_live_apart(tmp_path):
+    """``ENGINE=mujoco``: its runs are never reused as (or drawn with) the default pybullet's."""
+    assert runs.scale_root("smoke", tmp_path, "pybullet") == runs.scale_root("smoke", tmp_path)
+    assert runs.scale_root("paper", tmp_path, None) == tmp_path
+    assert runs.scale_root("smoke", tmp_path, "mujoco") == tmp_path / "engine-mujoco" / "smoke"
+    assert runs.scale_root("paper", tmp_path, "mujoco") == tmp_path / "engine-mujoco"
+
+
 def test_signals_held_defers_ctrl_c_past_the_launch_and_children_get_the_default():
     child_code = "import signal,sys; sys.exit(signal.getsignal(signal.SIGINT) is signal.default_int_handler)"
     before = signal.signal(signal.SIGINT, signal.default_int_handler)

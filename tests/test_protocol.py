@@ -9,7 +9,11 @@ from sim_server.local import LocalClient
 
 from client.transport import RemoteApiClient, RemoteApiError
 
+# The official client's checks run against these cart-table engines (tests/conftest.py, official).
+OFFICIAL_ENGINES = pytest.mark.parametrize("official", ["reference", "mujoco"], indirect=True)
 
+
+@OFFICIAL_ENGINES
 def test_official_client_bootstrap_and_constants(official):
     client, sim = official
     assert sim.simulation_stopped == 0 and sim.simulation_advancing_running == 17
@@ -19,6 +23,7 @@ def test_official_client_bootstrap_and_constants(official):
     assert client.getObject("sim").getSimulationState() == 0
 
 
+@OFFICIAL_ENGINES
 def test_official_client_300_steps_accumulate_time(official):
     client, sim = official
     assert sim.getSimulationTimeStep() == pytest.approx(0.01)
@@ -143,6 +148,7 @@ def test_idle_stepping_client_is_forgotten(reference_server):
     live.close()
 
 
+@OFFICIAL_ENGINES
 def test_object_functions_shapes(sim, official):
     _, osim = official
     cart = osim.getObject("/Cart")
@@ -204,6 +210,7 @@ def test_script_function_step_is_one_round_trip(sim):
         sim.callScriptFunction("nothing@Table", 1)
 
 
+@OFFICIAL_ENGINES
 def test_error_texts(official):
     _, sim = official
     with pytest.raises(Exception, match=r"^in sim.getJointPosition: object does not exist\.$"):
@@ -240,12 +247,13 @@ def test_load_scene_while_stopped(sim):
 
 
 @pytest.mark.parametrize("server, constant", [("reference_server", "physics_reference"),
-                                              ("pybullet_server", "physics_bullet")])
+                                              ("pybullet_server", "physics_bullet"),
+                                              ("mujoco_server", "physics_mujoco")])
 def test_server_reports_its_engine(request, server, constant):
     c = RemoteApiClient(request.getfixturevalue(server).address)
     sim = c.require("sim")
     assert sim.getInt32Param(sim.intparam_dynamic_engine) == getattr(sim, constant)
-    assert sim.physics_bullet == 0 and sim.physics_reference == 100
+    assert sim.physics_bullet == 0 and sim.physics_reference == 100 and sim.physics_mujoco == 4
     c.close()
 
 

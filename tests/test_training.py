@@ -254,3 +254,19 @@ def test_tensorflow_loads_without_its_cpp_banner():
                           env={**os.environ, "PYTHONPATH": str(REPO)})
     assert proc.returncode == 0, proc.stderr
     assert proc.stderr == "" and proc.stdout == ""
+
+
+@pytest.mark.parametrize("task", ["cart-table-2", "biped"])
+def test_ddpg_trains_over_a_mujoco_server(tmp_path, task):
+    """``--engine mujoco`` (the optional extra; skipped without it): the trainer starts its own
+    MuJoCo server process, trains a few short episodes and records the engine the server
+    reports, for both scenes."""
+    pytest.importorskip("mujoco")
+    assert train.main(["--algo", "ddpg", "--task", task, "--seed", "1", "--episodes", "3",
+                       "--max-episode-steps", "30", "--engine", "mujoco", "--out", str(tmp_path),
+                       "--no-progress"]) == 0
+    run = json.loads((tmp_path / "run.json").read_text())
+    assert run["engine"] == "mujoco" and run["status"] == "complete"
+    rows = read_csv(tmp_path / "episodes.csv")
+    assert [int(r["episode"]) for r in rows] == [1, 2, 3]
+    assert all(0 < int(r["steps"]) <= 30 for r in rows)

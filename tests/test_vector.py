@@ -232,9 +232,13 @@ def test_load_scene_with_a_count(reference64):
 
 # --- the biped (issue 10, part 2) -----------------------------------------------------------------
 
-@pytest.fixture(scope="module")
-def biped4():
-    with SimServerProcess(scene="biped", engine="pybullet", extra_args=["--instances", "4"]) as srv:
+@pytest.fixture(scope="module", params=["pybullet", "mujoco"])
+def biped4(request):
+    """Four bipeds in one server, on each engine (MuJoCo: the optional extra; skipped without)."""
+    if request.param == "mujoco":
+        pytest.importorskip("mujoco")
+    with SimServerProcess(scene="biped", engine=request.param,
+                          extra_args=["--instances", "4"]) as srv:
         yield srv
 
 
@@ -249,7 +253,7 @@ def test_biped_instances_equal_single_instance_runs_bit_for_bit(biped4):
     balls = [(3.5, 10.0), (4.7, 30.0), (3.0, 0.0), (0.0, 30.0)]  # the last: no ball, 2 s wait
     steps, horizon = 110, 50
     vec = BipedVectorEnv(4, sim=biped4.address, max_episode_steps=horizon)
-    single = BipedEnv(max_episode_steps=horizon)
+    single = BipedEnv(max_episode_steps=horizon, engine=biped4.engine)
     try:
         assert vec.metadata["autoreset_mode"].value == "NextStep"
         obs0, info0 = vec.reset(options={"ball_mass": [b[0] for b in balls],
@@ -375,7 +379,7 @@ def test_fall_probability_batched_equals_one_episode_at_a_time(biped4):
 
     impacts = [(3.2, 5.0), (3.8, 15.0), (4.1, 25.0), (4.7, 30.0), (3.5, 0.0)]  # 5 on 4 instances
     vec = BipedVectorEnv(4, sim=biped4.address)
-    single = BipedEnv()
+    single = BipedEnv(engine=biped4.engine)
     try:
         for policy in (LockedWaist(), ModelZmpController(max_velocity=3.0)):
             batched = fp.run_impacts_batched(vec, policy, impacts)

@@ -90,8 +90,10 @@ class Engine(abc.ABC):
 
     engine_name: str = "?"
     scene_name: str = "?"
-    # Whether created shapes get bodies in this engine's physics (dummies need none).
+    # Whether created shapes get bodies in this engine's physics (dummies need none), and if
+    # not, why (the error ``sim.createPrimitiveShape`` answers).
     supports_created_shapes: bool = False
+    no_shapes_reason: str = "its scene is an exact model with nothing else in it"
     # The simulation's pass length (s), kept current by ``Simulation``: for a scene that runs
     # passes of its own outside the server's (a biped instance's reset waits for the hit).
     dt: float = 0.01

@@ -167,9 +167,9 @@ class CreatedObjects:
     def create_shape(self, primitive: int, sizes: Sequence[float], options: int) -> int:
         if not self.engine.supports_created_shapes:
             raise EngineError(
-                f"the {self.engine.engine_name} engine cannot create physical objects (shapes): its "
-                "scene is an exact model with nothing else in it. Dummies can be created; for shapes "
-                "run the server with --engine pybullet.")
+                f"the {self.engine.engine_name} engine cannot create physical objects (shapes): "
+                f"{self.engine.no_shapes_reason}. Dummies can be created; for shapes run the "
+                "server with --engine pybullet.")
         if primitive not in PRIMITIVE_ALIASES:
             raise EngineError("invalid primitive type: only sim.primitiveshape_cuboid, "
                               "sim.primitiveshape_spheroid and sim.primitiveshape_cylinder can be created.")

@@ -10,7 +10,8 @@ problem: the solver's order of constraints then depends on the other robots, so 
 not equal a one-instance run, and the cart-table measured that a world's cost grows faster than
 its bodies (``cart_table_instances_pybullet``). pybullet does not release the GIL, so the
 instances of one server share one core whatever the layout; more cores take more servers
-(``client.envs.vector.MultiServerVectorEnv``).
+(``client.envs.vector.MultiServerVectorEnv``). The MuJoCo engine uses the same layout, one
+``MujocoBiped`` (its own ``MjModel``/``MjData``) per instance; the code here is engine-neutral.
 
 Objects: instance k's 23 objects (``biped_pybullet``'s, same aliases and tree) have handles
 ``23k + j``, so instance 0 keeps today's handles; ``/Pelvis[k]``, ``/PendulumPivot[k]`` are
@@ -55,7 +56,6 @@ import numpy as np
 from ..engines.base import (OBJECT_VISION_SENSOR, Engine, EngineError, SceneObject, ScriptFunction,
                             SignalStore)
 from ..packing import instance_indices, pack_doubles, unpack_doubles
-from .biped_pybullet import PybulletBiped
 
 # One instance's row in a batch reply: what ``BipedEnv`` reads from ``envStep@Robot``'s dict,
 # flattened in this order (``hit`` as 0.0/1.0). The values are the dict's floats, so a client
@@ -87,14 +87,16 @@ def observation_row(obs: dict) -> list[float]:
 
 
 
-def _physical(part: "PybulletBiped") -> list[SceneObject]:
+def _physical(part: Engine) -> list[SceneObject]:
     """A one-instance biped's objects without its vision sensor."""
     return [o for o in part.objects() if o.object_type != OBJECT_VISION_SENSOR]
 
-class PybulletBipedInstances(Engine):
-    """N independent ``PybulletBiped`` scenes behind one engine interface (module doc)."""
+class BipedInstances(Engine):
+    """N independent one-instance biped scenes behind one engine interface (module doc); an
+    engine's subclass names its scene class (``biped_pybullet.PybulletBipedInstances``,
+    ``biped_mujoco.MujocoBipedInstances``)."""
 
-    engine_name = "pybullet"
+    part_class: type  # the one-instance scene, an Engine with biped_common.BipedScripts
     scene_name = "biped"
     supports_created_shapes = False  # dummies only: a created body would belong to no instance
 
@@ -103,11 +105,11 @@ class PybulletBipedInstances(Engine):
         if instances < 1:
             raise ValueError(f"instances must be at least 1, got {instances}")
         self.n = int(instances)
-        self.parts: list[PybulletBiped] = []
+        self.parts: list = []
         try:
             for k in range(self.n):
                 # instance 0 shares the server's signals (ballHit, ...) as a one-instance scene
-                self.parts.append(PybulletBiped(self.signals if k == 0 else SignalStore()))
+                self.parts.append(self.part_class(self.signals if k == 0 else SignalStore()))
         except BaseException:
             self.close()
             raise
@@ -130,7 +132,7 @@ class PybulletBipedInstances(Engine):
                                        -1 if o.parent < 0 else base + o.parent, o.joint_type))
         return out
 
-    def _part(self, handle: int) -> tuple[PybulletBiped, int]:
+    def _part(self, handle: int) -> tuple[Engine, int]:
         if not isinstance(handle, int) or not 0 <= handle < self.per * self.n:
             raise EngineError("object does not exist.")
         k, j = divmod(handle, self.per)

@@ -40,13 +40,16 @@ waist controller (``client/controllers.py``) keeps it up, feet planted (slide < 
 to ≈ 19–20 N·s; none of the ≈ 90 open-loop waist profiles and ≈ 550 feedback gains we tried
 saved an impact above ≈ 21 N·s. The default ball, 3.25 kg released
 from 30° (≈ 17.6 N·s), topples the locked robot (after ≈ 1.8 s) and is one the waist can save:
-the task the agents train on. The previous calibration (1.00 m strike, 0.22 m foot, 5 kg ball,
+the task the agents train on. All measured in pybullet; on MuJoCo the thresholds are the same
+within ±0.3 N·s, and the default ball is a threshold case there (the locked robot stands:
+docs/engines.md). The previous calibration (1.00 m strike, 0.22 m foot, 5 kg ball,
 no waist acceleration limit) had no planted-feet save at its default ball at all.
 """
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import Sequence
 
 G = 9.81  # m/s²
 IRON_DENSITY = 7870.0  # kg/m³
@@ -57,6 +60,15 @@ class Box:
     """A solid box of ``size`` (x, y, z) m centred at ``xyz`` in its link's frame."""
 
     size: tuple[float, float, float]
+    xyz: tuple[float, float, float]
+    mass: float
+
+
+@dataclass(frozen=True)
+class Sphere:
+    """A solid sphere of ``radius`` m centred at ``xyz`` in its link's frame."""
+
+    radius: float
     xyz: tuple[float, float, float]
     mass: float
 
@@ -173,37 +185,69 @@ def _v(t: tuple[float, ...]) -> str:
     return " ".join(f"{a:.6g}" for a in t)
 
 
-def _link(name: str, boxes: list[Box], collide: bool = True, spheres=()) -> str:
-    """A link whose inertia is that of ``boxes`` (+ ``spheres`` (radius, xyz, mass))."""
+def link_inertial(boxes: Sequence[Box], spheres: Sequence[Sphere] = ()
+                  ) -> tuple[float, tuple[float, float, float], tuple[float, ...]]:
+    """Mass, COM and diagonal inertia about the COM of a link made of ``boxes`` and solid
+    ``spheres``: what every engine's model of the link is given (no engine derives its own)."""
     parts = list(boxes) + [
-        Box((r * math.sqrt(2.4),) * 3, xyz, m) for r, xyz, m in spheres
+        Box((s.radius * math.sqrt(2.4),) * 3, s.xyz, s.mass) for s in spheres
     ]  # a cube of side r·√2.4 has a solid sphere's inertia, 2/5 m r² (cube: m s²/6)
-    m, c, (ixx, iyy, izz) = _composite(parts)
+    return _composite(parts)
+
+
+@dataclass(frozen=True)
+class Link:
+    """One rigid link and the joint to its parent, engine-neutral (rendered as URDF here and as
+    MJCF by ``biped_mujoco``). The link's frame is at its joint, ``origin`` in the parent's frame;
+    revolute joints pitch about +y (+ tilts the child's z axis towards +x, forward)."""
+
+    name: str
+    boxes: tuple[Box, ...]
+    spheres: tuple[Sphere, ...] = ()
+    collide: bool = True
+    parent: str | None = None  # None: the root link
+    joint: str | None = None
+    joint_type: str = "fixed"  # "revolute", "continuous" or "fixed"
+    origin: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    limits: tuple[float, float] = (-2.0, 2.0)  # rad, revolute only
+
+
+def _link(link: Link) -> str:
+    """The URDF <link> of ``link``, its inertia that of its boxes and spheres."""
+    m, c, (ixx, iyy, izz) = link_inertial(link.boxes, link.spheres)
     geo = []
-    for b in boxes:
+    for b in link.boxes:
         g = f'<origin xyz="{_v(b.xyz)}"/><geometry><box size="{_v(b.size)}"/></geometry>'
         geo.append(f"<visual>{g}</visual>")
-        if collide:
+        if link.collide:
             geo.append(f"<collision>{g}</collision>")
-    for r, xyz, _ in spheres:
-        g = f'<origin xyz="{_v(xyz)}"/><geometry><sphere radius="{r:.6g}"/></geometry>'
+    for sp in link.spheres:
+        g = f'<origin xyz="{_v(sp.xyz)}"/><geometry><sphere radius="{sp.radius:.6g}"/></geometry>'
         geo.append(f"<visual>{g}</visual>")
-        if collide:
+        if link.collide:
             geo.append(f"<collision>{g}</collision>")
     return (
-        f'<link name="{name}"><inertial><origin xyz="{_v(c)}"/><mass value="{m:.6g}"/>'
+        f'<link name="{link.name}"><inertial><origin xyz="{_v(c)}"/><mass value="{m:.6g}"/>'
         f'<inertia ixx="{ixx:.6g}" iyy="{iyy:.6g}" izz="{izz:.6g}" ixy="0" ixz="0" iyz="0"/>'
         f"</inertial>{''.join(geo)}</link>"
     )
 
 
-def _joint(name: str, kind: str, parent: str, child: str, xyz, limits=(-2.0, 2.0)) -> str:
-    s = f'<joint name="{name}" type="{kind}"><parent link="{parent}"/><child link="{child}"/>'
-    s += f'<origin xyz="{_v(xyz)}"/>'
+def _joint(link: Link) -> str:
+    kind = link.joint_type
+    s = f'<joint name="{link.joint}" type="{kind}"><parent link="{link.parent}"/><child link="{link.name}"/>'
+    s += f'<origin xyz="{_v(link.origin)}"/>'
     if kind == "revolute":
         s += '<axis xyz="0 1 0"/>'  # pitch: + tilts the child's z axis towards +x (forward)
-        s += f'<limit lower="{limits[0]}" upper="{limits[1]}" effort="10000" velocity="100"/>'
+        s += f'<limit lower="{link.limits[0]}" upper="{link.limits[1]}" effort="10000" velocity="100"/>'
+    elif kind == "continuous":
+        s += '<axis xyz="0 1 0"/>'
     return s + "</joint>"
+
+
+def _urdf(name: str, links: Sequence[Link]) -> str:
+    body = "".join(_link(k) for k in links) + "".join(_joint(k) for k in links if k.parent)
+    return f'<?xml version="1.0"?><robot name="{name}">{body}</robot>'
 
 
 # Joint names in the URDF; the scene maps them to aliases.
@@ -212,68 +256,67 @@ SENSOR_JOINT = "sensor"  # fixed joint between the ankle block (parent) and the 
 WAIST_JOINT = "waist"
 
 
-def biped_urdf(d: BipedDimensions = BipedDimensions()) -> str:
-    """URDF of the biped; root link = pelvis, placed by the loader at (0, 0, 0) world height 0.
-
-    Each link's frame is at its parent joint; the pelvis frame is at the hip height, so the loader
-    must place the base at z = hip_height.
-    """
-    links, joints = [], []
+def biped_links(d: BipedDimensions = BipedDimensions()) -> list[Link]:
+    """The biped's links, parents before children; root link = pelvis, whose frame is at the
+    hip height (a loader places the base at z = hip_height)."""
     pel_h = d.waist_height - d.hip_height + 0.04
-    links.append(_link("pelvis", [Box((0.18, 0.28, pel_h), (0, 0, pel_h / 2 - 0.04), d.pelvis_mass)]))
+    links = [Link("pelvis", (Box((0.18, 0.28, pel_h), (0, 0, pel_h / 2 - 0.04), d.pelvis_mass),))]
     # Upper body: frame at the waist joint.
     tz = d.shoulder_height - d.waist_height
     head_r = (d.height - d.shoulder_height) / 2
     arm_len = 0.5
     arm_y = d.trunk_width / 2 + 0.045
-    links.append(
-        _link(
-            "torso",
-            [
-                Box((d.trunk_depth, d.trunk_width, tz), (0, 0, tz / 2), d.trunk_mass),
-                Box((0.08, 0.08, arm_len), (0, arm_y, tz - arm_len / 2), d.arm_mass),
-                Box((0.08, 0.08, arm_len), (0, -arm_y, tz - arm_len / 2), d.arm_mass),
-            ],
-            spheres=[(head_r, (0, 0, tz + head_r), d.head_mass)],
-        )
-    )
-    joints.append(
-        _joint(WAIST_JOINT, "revolute", "pelvis", "torso", (0, 0, d.waist_height - d.hip_height),
-               (d.waist_lower, d.waist_upper))
-    )
+    links.append(Link(
+        "torso",
+        (Box((d.trunk_depth, d.trunk_width, tz), (0, 0, tz / 2), d.trunk_mass),
+         Box((0.08, 0.08, arm_len), (0, arm_y, tz - arm_len / 2), d.arm_mass),
+         Box((0.08, 0.08, arm_len), (0, -arm_y, tz - arm_len / 2), d.arm_mass)),
+        spheres=(Sphere(head_r, (0, 0, tz + head_r), d.head_mass),),
+        parent="pelvis", joint=WAIST_JOINT, joint_type="revolute",
+        origin=(0, 0, d.waist_height - d.hip_height), limits=(d.waist_lower, d.waist_upper)))
     thigh = d.hip_height - d.knee_height
     shank = d.knee_height - d.ankle_height
     above = d.ankle_height - d.sensor_height  # ankle block: from the sensor up to the ankle
     for side, y in (("left", d.foot_y), ("right", -d.foot_y)):
-        links.append(_link(f"{side}_thigh", [Box((0.10, 0.10, thigh), (0, 0, -thigh / 2), d.thigh_mass)]))
-        links.append(_link(f"{side}_shank", [Box((0.08, 0.08, shank), (0, 0, -shank / 2), d.shank_mass)]))
-        # Ankle block: frame at the ankle joint; its collision is off so that only the sole
-        # touches the ground (all the ground reaction then passes through the sensor).
-        links.append(
-            _link(f"{side}_ankle_block",
-                  [Box((0.16, 0.10, above), (0, 0, -above / 2), d.ankle_block_mass)], collide=False)
-        )
-        # Sole: frame at the sensor (its top face), plate of thickness d below it.
-        links.append(
-            _link(f"{side}_sole",
-                  [Box((d.foot_length, d.foot_width, d.sensor_height), (0, 0, -d.sensor_height / 2),
-                       d.sole_mass)])
-        )
-        joints.append(_joint(f"{side}_hip", "revolute", "pelvis", f"{side}_thigh", (0, y, 0)))
-        joints.append(_joint(f"{side}_knee", "revolute", f"{side}_thigh", f"{side}_shank", (0, 0, -thigh)))
-        joints.append(_joint(f"{side}_ankle", "revolute", f"{side}_shank", f"{side}_ankle_block", (0, 0, -shank)))
-        joints.append(_joint(f"{side}_{SENSOR_JOINT}", "fixed", f"{side}_ankle_block", f"{side}_sole", (0, 0, -above)))
-    return f'<?xml version="1.0"?><robot name="biped">{"".join(links)}{"".join(joints)}</robot>'
+        links += [
+            Link(f"{side}_thigh", (Box((0.10, 0.10, thigh), (0, 0, -thigh / 2), d.thigh_mass),),
+                 parent="pelvis", joint=f"{side}_hip", joint_type="revolute", origin=(0, y, 0)),
+            Link(f"{side}_shank", (Box((0.08, 0.08, shank), (0, 0, -shank / 2), d.shank_mass),),
+                 parent=f"{side}_thigh", joint=f"{side}_knee", joint_type="revolute",
+                 origin=(0, 0, -thigh)),
+            # Ankle block: frame at the ankle joint; its collision is off so that only the sole
+            # touches the ground (all the ground reaction then passes through the sensor).
+            Link(f"{side}_ankle_block",
+                 (Box((0.16, 0.10, above), (0, 0, -above / 2), d.ankle_block_mass),), collide=False,
+                 parent=f"{side}_shank", joint=f"{side}_ankle", joint_type="revolute",
+                 origin=(0, 0, -shank)),
+            # Sole: frame at the sensor (its top face), plate of thickness d below it.
+            Link(f"{side}_sole",
+                 (Box((d.foot_length, d.foot_width, d.sensor_height), (0, 0, -d.sensor_height / 2),
+                      d.sole_mass),),
+                 parent=f"{side}_ankle_block", joint=f"{side}_{SENSOR_JOINT}", origin=(0, 0, -above)),
+        ]
+    return links
+
+
+def biped_urdf(d: BipedDimensions = BipedDimensions()) -> str:
+    """URDF of the biped (:func:`biped_links`)."""
+    return _urdf("biped", biped_links(d))
+
+
+def pendulum_links(p: PendulumDimensions = PendulumDimensions()) -> list[Link]:
+    """The pendulum's links: a fixed pivot (frame at the pivot), a light rod on a free joint
+    about +y, and the ball fixed at the rod's end."""
+    r = p.ball_radius
+    return [
+        Link("pivot", (Box((0.04, 0.04, 0.04), (0, 0, 0), 1.0),), collide=False),
+        Link("rod", (Box((0.01, 0.01, p.rod_length - r), (0, 0, -(p.rod_length - r) / 2), p.rod_mass),),
+             collide=False, parent="pivot", joint="pendulum", joint_type="continuous"),
+        Link("ball", (), spheres=(Sphere(r, (0, 0, 0), p.ball_mass),), parent="rod",
+             joint="ball_mount", origin=(0, 0, -p.rod_length)),
+    ]
 
 
 def pendulum_urdf(p: PendulumDimensions = PendulumDimensions()) -> str:
-    """URDF of the pendulum: a fixed pivot, a light rod and the ball. Frame at the pivot."""
-    ball_mass = p.ball_mass
-    rod = _link("rod", [Box((0.01, 0.01, p.rod_length - p.ball_radius),
-                            (0, 0, -(p.rod_length - p.ball_radius) / 2), p.rod_mass)], collide=False)
-    ball = _link("ball", [], spheres=[(p.ball_radius, (0, 0, 0), ball_mass)])
-    pivot = _link("pivot", [Box((0.04, 0.04, 0.04), (0, 0, 0), 1.0)], collide=False)
-    j1 = _joint("pendulum", "continuous", "pivot", "rod", (0, 0, 0))
-    j1 = j1.replace("</joint>", '<axis xyz="0 1 0"/></joint>')
-    j2 = _joint("ball_mount", "fixed", "rod", "ball", (0, 0, -p.rod_length))
-    return f'<?xml version="1.0"?><robot name="pendulum">{pivot}{rod}{ball}{j1}{j2}</robot>'
+    """URDF of the pendulum (:func:`pendulum_links`). Frame at the pivot."""
+    return _urdf("pendulum", pendulum_links(p))

@@ -45,8 +45,11 @@ Script functions (``sim.callScriptFunction('name@Robot', ...)``):
 * ``setParameter@Robot(name, value)`` (stopped only) and ``getParameters@Robot()`` -> dict:
   ``ball_mass`` (kg; 0 = no ball: the pendulum is held at its release angle),
   ``release_angle_deg`` (° above horizontal), ``waist_max_velocity`` (rad/s),
-  ``waist_max_torque`` (N·m), ``waist_max_acceleration`` (rad/s²), plus read-only dimensions
-  the client may need.
+  ``waist_max_torque`` (N·m), ``waist_max_acceleration`` (rad/s²), ``mass_scale`` (every robot
+  link's mass and inertia times this, > 0; ``total_mass`` and ``mass_above_sensors`` follow) and
+  ``foot_friction`` (sole–floor Coulomb coefficient), plus read-only dimensions the client may
+  need. The engine-neutral part of all this is ``biped_common``; the MuJoCo scene
+  (``biped_mujoco``) offers the same.
 * ``envStep@Robot(waist_velocity)``: set the waist velocity target (rad/s, clipped), run one pass
   (``advances``), reply the observation dict of ``getObservation@Robot``.
 * ``getObservation@Robot()`` -> dict: ``t`` (s), ``hit`` (0/1), ``fL``/``tL``/``fR``/``tR``
@@ -70,42 +73,23 @@ import math
 import os
 import tempfile
 
-from ..engines.base import (
-    OBJECT_FORCE_SENSOR,
-    EngineError,
-    SceneObject,
-    ScriptFunction,
-    SignalStore,
-)
+from ..engines.base import OBJECT_FORCE_SENSOR, EngineError, SceneObject, SignalStore
 from ..engines.pybullet_base import PASSIVE, POSITION, VELOCITY, PybulletEngine, _Entry
 from ..engines.pybullet_import import import_pybullet
 from . import biped_model as bm
+from .biped_common import CAMERA_VIEW, FRICTION, LEG_MAX_TORQUE, BipedScripts
+from .biped_instances import BipedInstances
 
 p = import_pybullet()
 
-LEG_MAX_TORQUE = 3000.0  # N·m: stiff enough that the legs do not visibly yield under the impact
-FRICTION = 1.0  # sole–ground Coulomb coefficient (rubber on floor); no slip in this task
-WAIST_POSITION_GAIN = 10.0  # 1/s: removes creep within ~0.1 s, far below the 100 Hz pass rate
 SOLVER_ITERATIONS = 50  # contact accuracy: the CoP check and the 2 % weight test need it
-CAMERA_VIEW = {"eye": (-0.3, -4.5, 1.05), "target": (-0.3, 0.0, 1.05),
-               "resolution": (240, 320), "perspective_angle_deg": 28.0}
 # Colours (RGBA) of the camera's picture, by URDF link name prefix; visual only.
 LINK_COLOURS = (("torso", (0.85, 0.85, 0.88, 1.0)), ("pelvis", (0.30, 0.32, 0.38, 1.0)),
                 ("thigh", (0.85, 0.85, 0.88, 1.0)), ("shank", (0.85, 0.85, 0.88, 1.0)),
                 ("ankle", (0.30, 0.32, 0.38, 1.0)), ("sole", (0.75, 0.20, 0.15, 1.0)))
 
-DEFAULT_PARAMETERS = {
-    "ball_mass": 3.25,  # kg
-    "release_angle_deg": 30.0,  # Fig. 3a
-    # rad/s (≈ 170°/s, a fast but plausible hip pitch rate); calibration in biped_model.
-    "waist_max_velocity": 3.0,
-    "waist_max_torque": 500.0,  # N·m: never binding at |ω| ≤ 2 rad/s except at a step change
-    # rad/s²: the servo slews its velocity reference at most this fast (module doc, Control).
-    "waist_max_acceleration": 30.0,
-}
 
-
-class PybulletBiped(PybulletEngine):
+class PybulletBiped(BipedScripts, PybulletEngine):
     """ASIMO-like biped + pendulum; aliases as in the module doc."""
 
     scene_name = "biped"
@@ -114,13 +98,7 @@ class PybulletBiped(PybulletEngine):
     def __init__(self, signals: SignalStore | None = None,
                  robot: bm.BipedDimensions = bm.BipedDimensions(),
                  pendulum: bm.PendulumDimensions = bm.PendulumDimensions()) -> None:
-        self.robot_dims, self.pendulum_dims = robot, pendulum
-        self.parameters = dict(DEFAULT_PARAMETERS)
-        self._running = False
-        self._time = 0.0
-        self._ball_speed = 0.0
-        self._waist_ref = 0.0  # rad, integrated waist velocity command
-        self._waist_w = 0.0  # rad/s, the servo's velocity reference (slewed towards the command)
+        self._init_biped(robot, pendulum)
         super().__init__(signals)
         self._reset_signals()
 
@@ -184,6 +162,11 @@ class PybulletBiped(PybulletEngine):
             s: p.getDynamicsInfo(self.body, self._entries[h].index, physicsClientId=cid)[3]
             for s, h in self.sensors.items()
         }
+        # The model's link masses and inertias, which mass_scale multiplies.
+        self._link_mass0 = {
+            link: p.getDynamicsInfo(self.body, link, physicsClientId=cid)[:3:2]
+            for link in range(-1, p.getNumJoints(self.body, physicsClientId=cid))
+        }
         self._apply_ball()
         self._paint()
         self.camera = self.add_vision_sensor("Camera", **CAMERA_VIEW)
@@ -217,84 +200,39 @@ class PybulletBiped(PybulletEngine):
             p.setJointMotorControl2(self.pend, 0, p.VELOCITY_CONTROL, targetVelocity=0.0,
                                     force=1e4, physicsClientId=cid)
 
-    def set_parameter(self, name: str, value: float) -> list:
-        if self._running:
-            raise EngineError("biped parameters can only be set while the simulation is stopped.")
-        if name not in self.parameters:
-            raise EngineError(f"unknown biped parameter {name!r} (known: {', '.join(self.parameters)}).")
-        value = float(value)
-        bad_angle = name == "release_angle_deg" and not -90.0 <= value <= 90.0
-        if not math.isfinite(value) or bad_angle or (name != "release_angle_deg" and value < 0.0):
-            raise EngineError(f"invalid value {value!r} for {name}.")
-        self.parameters[name] = value
-        if name in ("ball_mass", "release_angle_deg"):
-            self._apply_ball()
-        elif name == "waist_max_torque":
-            self.set_joint_target_force(self.waist, value)
-        return [1]
-
-    def parameters_dict(self) -> dict:
-        d, pd = self.robot_dims, self.pendulum_dims
-        return {
-            **self.parameters,
-            "sensor_height": d.sensor_height,
-            "foot_length": d.foot_length,
-            "foot_width": d.foot_width,
-            "total_mass": d.total_mass,
-            "mass_above_sensors": d.total_mass - 2 * d.sole_mass,
-            "waist_lower": d.waist_lower,
-            "waist_upper": d.waist_upper,
-            "rod_length": pd.rod_length,
-            "ball_radius": pd.ball_radius,
-            "impact_speed_ideal": bm.impact_speed(pd.rod_length, self.parameters["release_angle_deg"]),
-            "release_height": bm.release_height(pd.rod_length, self.parameters["release_angle_deg"]),
-        }
+    def _apply_robot(self) -> None:
+        cid, scale = self.client, float(self.parameters["mass_scale"])
+        for link, (mass, inertia) in self._link_mass0.items():
+            p.changeDynamics(self.body, link, mass=scale * mass,
+                             localInertiaDiagonal=[scale * i for i in inertia], physicsClientId=cid)
+        # pybullet multiplies the two bodies' coefficients; the plane keeps FRICTION = 1.
+        for h in self.sensors.values():
+            p.changeDynamics(self.body, self._entries[h].index,
+                             lateralFriction=float(self.parameters["foot_friction"]) / FRICTION,
+                             physicsClientId=cid)
 
     # --- lifecycle ----------------------------------------------------------------------------
-    def _reset_signals(self) -> None:
-        self.signals.int32["ballHit"] = 0
-        self.signals.float.pop("ballHitTime", None)
-        self.signals.float.pop("ballHitSpeed", None)
-
     def start(self) -> None:
         super().start()
-        self._running, self._time, self._ball_speed = True, 0.0, 0.0
-        self._waist_ref = self.get_joint_position(self.waist)
-        self._waist_w = 0.0
-        self._reset_signals()
+        self._begin_run()
 
     def stop(self) -> None:
         super().stop()
-        self._running, self._time = False, 0.0
-        self._apply_ball()  # the restored world keeps the pendulum lock state of the parameters
-        self._reset_signals()
+        self._end_run()
 
-    def _servo_waist(self, dt: float) -> None:
-        """Velocity servo with position correction (module doc), aimed at the pass's midpoint."""
+    def _drive_waist(self, velocity: float) -> None:
         e = self._entries[self.waist]
-        d = self.robot_dims
-        dw = self.parameters["waist_max_acceleration"] * dt
-        self._waist_w += max(-dw, min(dw, e.target_velocity - self._waist_w))
-        w = self._waist_w
-        ref_mid = min(d.waist_upper, max(d.waist_lower, self._waist_ref + 0.5 * w * dt))
-        self._waist_ref = min(d.waist_upper, max(d.waist_lower, self._waist_ref + w * dt))
-        q = self.get_joint_position(self.waist)
-        p.setJointMotorControl2(e.body, e.index, p.VELOCITY_CONTROL,
-                                targetVelocity=w + WAIST_POSITION_GAIN * (ref_mid - q),
+        p.setJointMotorControl2(e.body, e.index, p.VELOCITY_CONTROL, targetVelocity=velocity,
                                 force=e.max_force, physicsClientId=self.client)
 
     def step(self, dt: float) -> None:
         self._servo_waist(dt)
         super().step(dt)
-        self._time += dt
-        if not self.signals.int32.get("ballHit"):
-            torso_link = self._entries[self.torso].index
-            if p.getContactPoints(self.pend, self.body, 1, torso_link, physicsClientId=self.client):
-                self.signals.int32["ballHit"] = 1
-                self.signals.float["ballHitTime"] = self._time
-                self.signals.float["ballHitSpeed"] = self._ball_speed
-            else:
-                self._ball_speed = abs(self.get_joint_velocity(self.pendulum_joint)) * self.pendulum_dims.rod_length
+        self._after_pass(dt)
+
+    def _ball_touches_torso(self) -> bool:
+        torso_link = self._entries[self.torso].index
+        return bool(p.getContactPoints(self.pend, self.body, 1, torso_link, physicsClientId=self.client))
 
     # --- sensors --------------------------------------------------------------------------------
     def read_force_sensor(self, handle: int) -> tuple[list[float], list[float]]:
@@ -333,41 +271,9 @@ class PybulletBiped(PybulletEngine):
             acc = [acc[i] + m * c[i] for i in range(3)]
         return [a / total for a in acc]
 
-    def observation(self) -> dict:
-        fl, tl = self.read_force_sensor(self.sensors["left"])
-        fr, tr = self.read_force_sensor(self.sensors["right"])
-        return {
-            "t": self._time,
-            "hit": int(self.signals.int32.get("ballHit", 0)),
-            "fL": fl, "tL": tl, "fR": fr, "tR": tr,
-            "pL": self.get_object_pose(self.sensors["left"])[0],
-            "pR": self.get_object_pose(self.sensors["right"])[0],
-            "waist": [self.get_joint_position(self.waist), self.get_joint_velocity(self.waist)],
-            "pelvisQuat": self.get_object_pose(self.pelvis)[1],
-            "pelvisAngVel": self.get_object_velocity(self.pelvis)[1],
-        }
 
-    # --- script functions -----------------------------------------------------------------------
-    def _env_step(self, *args: object) -> list:
-        if len(args) != 1:
-            raise EngineError("envStep expects one argument: the waist velocity target (rad/s).")
-        w_max = self.parameters["waist_max_velocity"]
-        self.set_joint_target_velocity(self.waist, max(-w_max, min(w_max, float(args[0]))))
-        return []
+class PybulletBipedInstances(BipedInstances):
+    """``--instances N``: N ``PybulletBiped`` (biped_instances, module doc)."""
 
-    def script_functions(self) -> dict[str, ScriptFunction]:
-        return {
-            "setParameter@Robot": ScriptFunction(call=lambda name, value: self.set_parameter(str(name), value)),
-            "getParameters@Robot": ScriptFunction(call=lambda *a: [self.parameters_dict()]),
-            "getObservation@Robot": ScriptFunction(call=lambda *a: [self.observation()]),
-            "getContactCoP@Robot": ScriptFunction(call=lambda *a: [self.contact_cop()]),
-            "getCenterOfMass@Robot": ScriptFunction(call=lambda *a: [self.center_of_mass()]),
-            "envStep@Robot": ScriptFunction(call=self._env_step, advances=True,
-                                            after=lambda: [self.observation()]),
-            # Waist held as commanded, passes run until the ball hits (at most max_passes):
-            # the wait before an episode in one round trip instead of ~70.
-            "stepUntilHit@Robot": ScriptFunction(
-                call=lambda max_passes=300: int(max_passes), advances=True,
-                until=lambda: bool(self.signals.int32.get("ballHit")),
-                after=lambda: [self.observation()]),
-        }
+    engine_name = "pybullet"
+    part_class = PybulletBiped

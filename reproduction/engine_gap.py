@@ -1,0 +1,147 @@
+"""The same impacts on two physics engines: how much does the biped's fate depend on the engine?
+
+    python -m reproduction.engine_gap [--smoke] [--engines pybullet,mujoco] [--out results]
+
+For every impact of the fall-probability sweep (``reproduction.fall_probability``: 16 ball
+masses × 7 release angles; ``--smoke``: its 4 impacts) and each classical strategy (waist locked,
+model-ZMP controller), one ``BipedEnv`` episode per engine, each on its own embedded server:
+nothing differs but the engine. Per episode: fall or not (the env's termination, pelvis tilt
+> 15°), time of the fall after the hit (s), peak |ZMP x| (m, from the foot sensors, Eqs. (1)–(4)),
+largest foot slide (m). Output ``<out>/engine-gap.md`` (summary per strategy and the impacts on
+which the engines disagree about the fall) and ``<out>/engine-gap.csv`` (every episode). The
+numbers are reported as measured; nothing is tuned to make the engines agree (docs/engines.md).
+"""
+from __future__ import annotations
+
+import argparse
+import csv
+import statistics
+import sys
+import time
+from pathlib import Path
+
+from client.envs.biped import BipedEnv
+from client.rollout import run_episode
+
+from .fall_probability import SLIDE_THRESHOLD_M, controller, sweep
+
+STRATEGIES = ("locked", "model_zmp")
+FIELDS = ("engine", "strategy", "ball_mass", "release_angle_deg", "impact_momentum", "fallen",
+          "fall_time_s", "peak_zmp_x_m", "max_foot_slide_m")
+
+
+def episode_row(env: BipedEnv, strategy: str, mass: float, angle: float) -> dict:
+    """One episode of ``strategy`` after the impact (mass kg, release angle °)."""
+    peak = {"zmp": 0.0, "slide": 0.0}
+
+    def track(obs, action, reward, next_obs, terminated, truncated, info):
+        peak["zmp"] = max(peak["zmp"], abs(float(next_obs[0])))
+        peak["slide"] = max(peak["slide"], info["foot_slide"])
+
+    policy = controller(strategy, float(env.params["waist_max_velocity"]))
+    ep = run_episode(env, policy, options={"ball_mass": mass, "release_angle_deg": angle},
+                     on_step=track)
+    return {"engine": env.engine, "strategy": strategy, "ball_mass": mass,
+            "release_angle_deg": angle, "impact_momentum": ep.reset_info["impact_momentum"],
+            "fallen": int(ep.terminated),
+            "fall_time_s": ep.steps * env.dt if ep.terminated else "",
+            "peak_zmp_x_m": peak["zmp"], "max_foot_slide_m": peak["slide"]}
+
+
+def measure(engines: list[str], impacts: list[tuple[float, float]]) -> list[dict]:
+    rows = []
+    for engine in engines:
+        env = BipedEnv(engine=engine)
+        try:
+            for strategy in STRATEGIES:
+                for mass, angle in impacts:
+                    rows.append(episode_row(env, strategy, mass, angle))
+        finally:
+            env.close()
+    return rows
+
+
+def _paired(rows: list[dict], a: str, b: str, strategy: str) -> list[tuple[dict, dict]]:
+    key = lambda r: (r["ball_mass"], r["release_angle_deg"])  # noqa: E731
+    other = {key(r): r for r in rows if r["engine"] == b and r["strategy"] == strategy}
+    return [(r, other[key(r)]) for r in rows
+            if r["engine"] == a and r["strategy"] == strategy and key(r) in other]
+
+
+def _median(values: list[float]) -> str:
+    return f"{statistics.median(values):.3g}" if values else "–"
+
+
+def summary_lines(rows: list[dict], a: str, b: str) -> list[str]:
+    """Markdown: per strategy, falls and saves on each engine and the paired differences."""
+    out = [f"| strategy | impacts | falls {a} | falls {b} | fall agrees | median Δ fall time (s) "
+           f"| median Δ peak ZMP x (mm) | slides ≥ {SLIDE_THRESHOLD_M * 100:.0f} cm {a} / {b} "
+           f"| median slide {a} / {b} (mm) |",
+           "|---|---|---|---|---|---|---|---|---|"]
+    for s in STRATEGIES:
+        pairs = _paired(rows, a, b, s)
+        if not pairs:
+            continue
+        dt = [r2["fall_time_s"] - r1["fall_time_s"] for r1, r2 in pairs if r1["fallen"] and r2["fallen"]]
+        dz = [1000 * (r2["peak_zmp_x_m"] - r1["peak_zmp_x_m"]) for r1, r2 in pairs]
+        slid = lambda e: sum(r[e]["max_foot_slide_m"] >= SLIDE_THRESHOLD_M for r in ({0: p[0], 1: p[1]} for p in pairs))  # noqa: E731
+        med_slide = [_median([1000 * p[i]["max_foot_slide_m"] for p in pairs]) for i in (0, 1)]
+        out.append(f"| {s} | {len(pairs)} | {sum(p[0]['fallen'] for p in pairs)} "
+                   f"| {sum(p[1]['fallen'] for p in pairs)} "
+                   f"| {sum(p[0]['fallen'] == p[1]['fallen'] for p in pairs)}/{len(pairs)} "
+                   f"| {_median(dt)} | {_median(dz)} | {slid(0)} / {slid(1)} "
+                   f"| {med_slide[0]} / {med_slide[1]} |")
+    return out
+
+
+def disagreement_lines(rows: list[dict], a: str, b: str) -> list[str]:
+    out = [f"| strategy | ball (kg) | release (°) | momentum {a} (N·s) | {a} | {b} |",
+           "|---|---|---|---|---|---|"]
+    fate = lambda r: f"falls at {r['fall_time_s']:.2f} s" if r["fallen"] else "stands"  # noqa: E731
+    for s in STRATEGIES:
+        for r1, r2 in _paired(rows, a, b, s):
+            if r1["fallen"] != r2["fallen"]:
+                out.append(f"| {s} | {r1['ball_mass']:g} | {r1['release_angle_deg']:g} "
+                           f"| {r1['impact_momentum']:.1f} | {fate(r1)} | {fate(r2)} |")
+    return out if len(out) > 2 else ["The engines agree on every fall."]
+
+
+def write_report(rows: list[dict], out: Path, engines: list[str], smoke: bool,
+                 wall_s: float) -> Path:
+    out.mkdir(parents=True, exist_ok=True)
+    with open(out / "engine-gap.csv", "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=FIELDS)
+        w.writeheader()
+        w.writerows(rows)
+    a, b = engines[:2]
+    n = len({(r["ball_mass"], r["release_angle_deg"]) for r in rows})
+    text = [f"# The same impacts on {a} and {b}", "",
+            f"{n} impacts ({'smoke: 4' if smoke else 'the fall-probability sweep'}), waist locked "
+            f"and model-ZMP controller, one episode each per engine; measured in {wall_s:.0f} s. "
+            "Δ = " f"{b} − {a}, over impacts where both fell (fall time) or all (peak ZMP).", "",
+            *summary_lines(rows, a, b), "", "## Impacts where the engines disagree about the fall",
+            "", *disagreement_lines(rows, a, b), ""]
+    path = out / "engine-gap.md"
+    path.write_text("\n".join(text))
+    return path
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--smoke", action="store_true", help="the 4 impacts of the smoke sweep")
+    p.add_argument("--engines", default="pybullet,mujoco")
+    p.add_argument("--out", type=Path, default=Path("results"))
+    args = p.parse_args(argv)
+    engines = [e for e in args.engines.split(",") if e]
+    if len(engines) != 2:
+        print("--engines takes two engines, e.g. pybullet,mujoco", file=sys.stderr)
+        return 2
+    t0 = time.monotonic()
+    rows = measure(engines, sweep(args.smoke))
+    path = write_report(rows, args.out, engines, args.smoke, time.monotonic() - t0)
+    print(path.read_text())
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,258 @@
+"""The transfer matrix: does a strategy survive a change of simulator, or what a real robot brings?
+
+    python -m reproduction.transfer [--scale smoke|paper] [--out results] [--agent DIR ...]
+                                    [--engines pybullet,mujoco] [--perturbations a,b,...]
+                                    [--strategies locked,model_zmp,...]
+
+Every strategy (the classical controllers, and each trained agent given by its run directory,
+whose ``run.json`` says the engine it was trained on; the seeds of one algorithm trained on one
+engine are pooled, each seed on every impact) is evaluated on every engine under every
+perturbation, on the same impacts (``--scale smoke``: the 4 of the fall-probability smoke sweep;
+``paper``: its 112). Perturbations (``PERTURBATIONS``):
+
+* ``nominal``: the scene as calibrated;
+* ``mass-10`` / ``mass+10``: every link of the robot 10 % lighter / heavier (scene parameter
+  ``mass_scale``; inertias scale with the masses);
+* ``friction×0.5`` / ``friction×1.5``: the sole–floor Coulomb coefficient (``foot_friction``);
+* ``zmp-noise``: Gaussian noise of 3 mm on the ZMP the strategy observes (``client.envs.perturb``);
+* ``delay``: each command acts one 10 ms step late.
+
+Output ``<out>/transfer.md`` (fall probability with its 95 % Wilson interval per (strategy,
+trained on, evaluated on, perturbation), and the headline: which strategy degrades least from
+its own nominal), ``<out>/transfer.csv`` (every episode) and ``<out>/transfer.png`` (heatmap).
+"""
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from client.envs.biped import BipedEnv
+from client.envs.perturb import ControlDelay, ZmpNoise
+from client.rollout import Policy, run_episode
+
+from .fall_probability import controller, load_agent_policy, sweep, wilson_interval
+
+CLASSICAL = ("locked", "model_zmp", "zmp_feedback")
+ZMP_NOISE_M = 0.003  # "a few mm" (issue 13): a six-axis sensor's error seen on the ZMP
+
+
+@dataclass(frozen=True)
+class Perturbation:
+    name: str
+    scene: tuple[tuple[str, float], ...] = ()  # setParameter@Robot values
+    zmp_noise_m: float = 0.0
+    delay_steps: int = 0
+
+
+PERTURBATIONS = (
+    Perturbation("nominal"),
+    Perturbation("mass-10", scene=(("mass_scale", 0.9),)),
+    Perturbation("mass+10", scene=(("mass_scale", 1.1),)),
+    Perturbation("friction×0.5", scene=(("foot_friction", 0.5),)),
+    Perturbation("friction×1.5", scene=(("foot_friction", 1.5),)),
+    Perturbation("zmp-noise", zmp_noise_m=ZMP_NOISE_M),
+    Perturbation("delay", delay_steps=1),
+)
+NOMINAL_SCENE = (("mass_scale", 1.0), ("foot_friction", 1.0))
+
+
+@dataclass(frozen=True)
+class Strategy:
+    name: str  # "model_zmp", "ddpg", ...: the seeds of one algorithm and engine are pooled
+    trained_on: str  # engine of its training, "–" for a controller
+    source: str  # controller name or run directory
+
+
+def strategies_from(names: list[str], agent_dirs: list[str]) -> list[Strategy]:
+    out = [Strategy(n, "–", n) for n in names]
+    for d in agent_dirs:
+        meta = json.loads((Path(d) / "run.json").read_text())
+        out.append(Strategy(meta["algorithm"], meta.get("engine") or "?", d))
+    return out
+
+
+def _policy(s: Strategy, env: BipedEnv) -> Policy | None:
+    if s.trained_on == "–":
+        return controller(s.source, float(env.params["waist_max_velocity"]))
+    meta = json.loads((Path(s.source) / "run.json").read_text())
+    return load_agent_policy(meta["algorithm"], s.source, env)
+
+
+def _set_scene(env: BipedEnv, values: tuple[tuple[str, float], ...]) -> None:
+    env.sim.stopSimulation()  # scene parameters are set while stopped
+    for name, value in dict(NOMINAL_SCENE + values).items():
+        env.sim.callScriptFunction("setParameter@Robot", env.sim.scripttype_childscript, name, value)
+
+
+def evaluate(engines: list[str], perturbations: list[Perturbation], strategies: list[Strategy],
+             impacts: list[tuple[float, float]], progress=print) -> list[dict]:
+    rows = []
+    for engine in engines:
+        base = BipedEnv(engine=engine)
+        try:
+            policies = {s: _policy(s, base) for s in strategies}
+            for pert in perturbations:
+                _set_scene(base, pert.scene)
+                env = base
+                if pert.zmp_noise_m:
+                    env = ZmpNoise(env, pert.zmp_noise_m)
+                if pert.delay_steps:
+                    env = ControlDelay(env, pert.delay_steps)
+                for s, policy in policies.items():
+                    if policy is None:
+                        continue
+                    for k, (mass, angle) in enumerate(impacts):
+                        ep = run_episode(env, policy, seed=k,
+                                         options={"ball_mass": mass, "release_angle_deg": angle})
+                        rows.append({"strategy": s.name, "trained_on": s.trained_on,
+                                     "checkpoint": s.source,
+                                     "evaluated_on": engine, "perturbation": pert.name,
+                                     "ball_mass": mass, "release_angle_deg": angle,
+                                     "fallen": int(ep.terminated), "steps": ep.steps})
+                progress(f"transfer: {engine} {pert.name} done")
+            _set_scene(base, ())
+        finally:
+            base.close()
+    return rows
+
+
+def cells(rows: list[dict]) -> dict[tuple[str, str, str, str], tuple[int, int]]:
+    """(strategy, trained on, evaluated on, perturbation) -> (falls, episodes)."""
+    out: dict[tuple[str, str, str, str], list[int]] = {}
+    for r in rows:
+        c = out.setdefault((r["strategy"], r["trained_on"], r["evaluated_on"], r["perturbation"]), [0, 0])
+        c[0] += int(r["fallen"])
+        c[1] += 1
+    return {k: (v[0], v[1]) for k, v in out.items()}
+
+
+def degradation(table: dict, strategy: str, trained_on: str, home: str) -> float | None:
+    """Worst fall probability over engines and perturbations minus the nominal one on the
+    strategy's home engine (its training engine; pybullet for a controller)."""
+    nominal = table.get((strategy, trained_on, home, "nominal"))
+    mine = [k / n for (s, t, _, _), (k, n) in table.items() if s == strategy and t == trained_on]
+    if nominal is None or not mine:
+        return None
+    return max(mine) - nominal[0] / nominal[1]
+
+
+def _columns(table: dict, engines: list[str], perturbations: list[Perturbation]) -> list[tuple[str, str]]:
+    return [(e, p.name) for e in engines for p in perturbations]
+
+
+def write_report(rows: list[dict], out: Path, engines: list[str],
+                 perturbations: list[Perturbation], scale: str, wall_s: float) -> Path:
+    out.mkdir(parents=True, exist_ok=True)
+    with open(out / "transfer.csv", "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=list(rows[0]) if rows else ["strategy"])
+        w.writeheader()
+        w.writerows(rows)
+    table = cells(rows)
+    keys = sorted({(s, t) for s, t, _, _ in table}, key=lambda k: (k[1] != "–", k))
+    cols = _columns(table, engines, perturbations)
+    n_impacts = len({(r["ball_mass"], r["release_angle_deg"]) for r in rows})
+    lines = [f"# Transfer matrix ({scale})", "",
+             f"Fall probability (95 % Wilson interval) over {n_impacts} impacts per cell; rows: "
+             "strategy (trained on), columns: evaluated on / perturbation. "
+             f"Measured in {wall_s:.0f} s.", ""]
+    if scale == "smoke":
+        lines += ["**SCALE=smoke**: 4 impacts per cell only exercise the path; the numbers say "
+                  "nothing. Use SCALE=paper.", ""]
+    lines.append("| strategy | trained on | " + " | ".join(f"{e} / {p}" for e, p in cols) + " |")
+    lines.append("|---|---|" + "---|" * len(cols))
+    for s, t in keys:
+        cellv = []
+        for e, p in cols:
+            if (s, t, e, p) not in table:
+                cellv.append("–")
+                continue
+            k, n = table[(s, t, e, p)]
+            lo, hi = wilson_interval(k, n)
+            cellv.append(f"{k / n:.2f} [{lo:.2f}, {hi:.2f}]")
+        lines.append(f"| {s} | {t} | " + " | ".join(cellv) + " |")
+    lines += ["", "## Headline: degradation from each strategy's own nominal", "",
+              "Worst fall probability over every engine and perturbation minus the nominal one "
+              "on its home engine (the one it was trained on; pybullet for a controller).", "",
+              "| strategy | trained on | nominal at home | worst | degradation |", "|---|---|---|---|---|"]
+    ranked = []
+    for s, t in keys:
+        home = t if t in engines else engines[0]
+        deg = degradation(table, s, t, home)
+        if deg is None:
+            continue
+        k, n = table[(s, t, home, "nominal")]
+        ranked.append((deg, s, t, k / n))
+    ranked.sort(key=lambda r: (r[0], r[3]))  # ties: the one that falls less at home first
+    for deg, s, t, nom in ranked:
+        lines.append(f"| {s} | {t} | {nom:.2f} | {nom + deg:.2f} | {deg:+.2f} |")
+    # A strategy that already falls on every impact at home cannot degrade: not a candidate.
+    candidates = [r for r in ranked if r[3] < 1.0]
+    if candidates:
+        deg, s, t, nom = candidates[0]
+        lines += ["", f"Degrades least: **{s}**{'' if t == '–' else f' (trained on {t})'}, "
+                      f"{deg:+.2f} from its nominal {nom:.2f} (strategies that fall on every "
+                      "impact at home are not candidates)."]
+    path = out / "transfer.md"
+    path.write_text("\n".join(lines) + "\n")
+    _heatmap(table, keys, cols, out / "transfer.png")
+    return path
+
+
+def _heatmap(table: dict, keys: list, cols: list, path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    data = np.full((len(keys), len(cols)), np.nan)
+    for i, (s, t) in enumerate(keys):
+        for j, (e, p) in enumerate(cols):
+            if (s, t, e, p) in table:
+                k, n = table[(s, t, e, p)]
+                data[i, j] = k / n
+    fig, ax = plt.subplots(figsize=(1.0 + 0.55 * len(cols), 1.2 + 0.45 * len(keys)))
+    im = ax.imshow(data, vmin=0.0, vmax=1.0, cmap="RdYlGn_r", aspect="auto")
+    ax.set_xticks(range(len(cols)), [f"{e}\n{p}" for e, p in cols], rotation=90, fontsize=7)
+    ax.set_yticks(range(len(keys)), [f"{s} ({t})" for s, t in keys], fontsize=8)
+    for i in range(len(keys)):
+        for j in range(len(cols)):
+            if not np.isnan(data[i, j]):
+                ax.text(j, i, f"{data[i, j]:.2f}", ha="center", va="center", fontsize=6)
+    fig.colorbar(im, ax=ax, label="fall probability")
+    ax.set_title("Transfer: fall probability by evaluation engine and perturbation", fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--scale", default="smoke", choices=["smoke", "paper"])
+    p.add_argument("--out", type=Path, default=Path("results"))
+    p.add_argument("--agent", nargs="*", default=[], metavar="DIR",
+                   help="run directories of trained biped agents (run.json says their engine)")
+    p.add_argument("--engines", default="pybullet,mujoco")
+    p.add_argument("--perturbations", default=",".join(x.name for x in PERTURBATIONS))
+    p.add_argument("--strategies", default=",".join(CLASSICAL))
+    args = p.parse_args(argv)
+    known = {x.name: x for x in PERTURBATIONS}
+    perts = [known[n] for n in args.perturbations.split(",") if n]
+    engines = [e for e in args.engines.split(",") if e]
+    strategies = strategies_from([s for s in args.strategies.split(",") if s], args.agent)
+    t0 = time.monotonic()
+    rows = evaluate(engines, perts, strategies, sweep(args.scale == "smoke"),
+                    progress=lambda m: print(m, flush=True))
+    path = write_report(rows, args.out, engines, perts, args.scale, time.monotonic() - t0)
+    print(path.read_text())
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
