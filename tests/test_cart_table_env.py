@@ -78,13 +78,15 @@ def test_truncates_at_max_steps(reference_server):
     e.close()
 
 
-@pytest.mark.parametrize("engine", ["reference", "pybullet"])
-@pytest.mark.parametrize("instances", [1, 3])
+@pytest.mark.parametrize("engine,instances", [("reference", 1), ("reference", 3), ("pybullet", 1),
+                                              ("pybullet", 3), ("mujoco", 1)])
 def test_scene_parameters_set_over_the_wire_rebuild_the_scene(engine, instances):
     """setParameter@Table (docs/protocol.md, Scene parameters): the scene is rebuilt with the
     value (derived inertia following), handles stay, the physics changes the same way in both
     engines, and bad values or a running simulation get an error and change nothing."""
     from client.transport import RemoteApiClient, RemoteApiError, SimServerProcess
+    if engine == "mujoco":
+        pytest.importorskip("mujoco")
     with SimServerProcess(scene="cart_table", engine=engine, dt=0.01,
                           extra_args=["--instances", str(instances)]) as srv:
         sim = RemoteApiClient(srv.address, timeout_s=5.0)
