@@ -14,7 +14,7 @@ from typing import Any, Callable
 import gymnasium as gym
 
 from .algorithms import EXTENSIONS, PAPER_ALGORITHMS
-from .envs import biped, cart_table
+from .envs import biped, cart_table, pendulum
 
 
 @dataclass(frozen=True)
@@ -47,6 +47,13 @@ FAMILIES: dict[str, TaskFamily] = {
                              cart_table.REWARD_BONUS, PAPER_ALGORITHMS),  # all six (Section 4.1)
     "biped": TaskFamily("biped", "biped", biped.predicted_penalty, biped.SURVIVAL_BONUS,
                         ("ddpg", "mbmpc")),                               # Section 4.2
+    # Not the paper's: Gymnasium's Pendulum-v1 (no sim server), the standard task on which
+    # reproduction.pendulum_check checks every algorithm of ours (issue 8); here so that MB-MPC
+    # plans with Pendulum's reward through the same interface. No figure trains on it
+    # (algorithms and extensions empty); its files in hyperparams/pendulum/ cite
+    # rl-baselines3-zoo and are checked by tests/test_pendulum_check.py.
+    "pendulum": TaskFamily("pendulum", "gymnasium:" + pendulum.ENV_ID, pendulum.predicted_penalty,
+                           pendulum.REWARD_BONUS, (), ()),
 }
 
 

@@ -30,3 +30,14 @@ $(REPRO_FIGURES): $(STAMP)
 .PHONY: verdict-map
 verdict-map: $(STAMP)
 	$(PY) -m reproduction.verdict_map --scale '$(SCALE)' $(if $(CONFIGS),--configs $(CONFIGS)) $(if $(SEEDS),--n-seeds $(SEEDS)) $(if $(JOBS),--jobs $(JOBS)) $(if $(EXECUTOR),--executor $(EXECUTOR))
+
+# Pendulum check (issue 8 item 4, docs/crosscheck.md, Pendulum check): each of our algorithms on
+# Gymnasium's Pendulum-v1 (in-process, no sim server), 3 seeds, with rl-baselines3-zoo's budget
+# and values where the zoo has the algorithm (hyperparams/pendulum/), evaluated deterministically
+# beside the zoo's benchmark. Writes results/pendulum-check.md, .csv, .png; finished runs are
+# reused. SCALE=smoke: two 100-step episodes per algorithm, one seed (seconds). JOBS=N runs at a
+# time (default 2); PENDULUM_ARGS passes options, e.g. --algos ddpg sac, --report-only.
+PENDULUM_ARGS ?=
+.PHONY: pendulum-check
+pendulum-check: $(STAMP)
+	$(PY) -m reproduction.pendulum_check --scale '$(SCALE)' --out results $(if $(JOBS),--jobs $(JOBS)) $(PENDULUM_ARGS)
