@@ -6,6 +6,15 @@ import pytest
 from client.transport import RemoteApiClient, SimServerProcess
 
 
+@pytest.fixture(scope="session")
+def smoke_cart_table_pipeline(tmp_path_factory):
+    """The smoke cart-table pipeline, interrupted and finished once per session
+    (tests/pipeline_smoke.py); its runs are under ``result["root"]``."""
+    from pipeline_smoke import interrupted_smoke_pipeline
+    base = tmp_path_factory.mktemp("repro")
+    return {**interrupted_smoke_pipeline(base), "base": base}
+
+
 @pytest.fixture(scope="module")
 def reference_server():
     """A real ``python -m sim_server`` process (cart-table, reference engine)."""

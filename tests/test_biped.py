@@ -339,7 +339,9 @@ def test_fall_probability_batched_rows_equal_one_at_a_time(tmp_path):
 def test_acceleration_reading_integrates_the_action_into_the_waist_velocity(server):
     from client.controllers import ModelZmpController, VelocityAsAcceleration
 
-    e = BipedEnv(sim=server.address, waist_action="acceleration")
+    # the training ball by name: the module's server keeps what earlier tests set
+    e = BipedEnv(sim=server.address, waist_action="acceleration", ball_mass=3.25,
+                 release_angle_deg=30.0)
     try:
         assert e.action_space.high[0] == 30.0           # the scene's waist_max_acceleration
         e.reset(seed=1)

@@ -138,9 +138,10 @@ def test_env_scene_params_start_from_the_defaults_and_an_unknown_name_leaks_noth
             assert second.params["top_length"] == 2.0 and second.action_space.high[0] == 20.0
         finally:
             second.close()
+    before = set(_sim_server_children())          # other tests' servers may be alive
     with pytest.raises(Exception, match="unknown parameter 'mass'"):
         CartTableEnv(task=1, engine="reference", scene_params={"mass": 1.0})
-    assert _sim_server_children() == []           # the embedded server went with the error
+    assert set(_sim_server_children()) <= before  # the embedded server went with the error
 
 
 def _sim_server_children() -> list[int]:

@@ -79,7 +79,7 @@ def test_extension_figure_draws_sac_beside_ddpg_with_a_report_not_a_diff(tmp_pat
     out = _run(["-m", "reproduction", "figure-9-extended", "--scale", "smoke", "--seeds", "1",
                 "--engine", "reference", "--root", str(tmp_path), "--no-progress"])
     assert out.returncode == 0, out.stderr[-3000:]
-    smoke = tmp_path / "smoke"
+    smoke = runs.scale_root("smoke", tmp_path, "reference")   # runs of another engine: own tree
     assert (smoke / "figure-9-extended.png").stat().st_size > 10_000
     md = (smoke / "figure-9-extended.md").read_text()
     assert "extension beyond the paper" in md and "| SAC (extension) |" in md and "| DDPG |" in md

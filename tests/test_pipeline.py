@@ -1,8 +1,8 @@
 """The reproduction pipeline end to end at smoke scale, with the real `client.train`.
 
-The 36-run cart-table pipeline is run once per session (module fixture) and interrupted
-part-way on purpose: the second invocation must resume only what is missing, and the
-finished outputs (figures, CSVs, diffs) are then checked. That keeps the whole file at
+The 36-run cart-table pipeline is run once per session (``smoke_cart_table_pipeline``,
+tests/pipeline_smoke.py) and interrupted part-way on purpose: the second invocation must
+resume only what is missing, and the finished outputs (figures, CSVs, diffs) are then checked. That keeps the whole file at
 about one pipeline's wall time. Every process started here binds a free port and is
 stopped whether the test passes or fails.
 """
@@ -25,55 +25,12 @@ import pytest
 import yaml
 
 from client.run_dir import read_manifest
+from pipeline_smoke import _complete, _digest, _env, _processes_mentioning, _repro, _stop
 from reproduction import diff, pipeline, runs
 
 REPO = Path(__file__).resolve().parents[1]
 PY = sys.executable
 VERDICTS = set(diff.VERDICTS)
-
-
-def _repro(*args: str) -> list[str]:
-    return [PY, "-m", "reproduction", *args, "--scale", "smoke", "--no-progress"]
-
-
-def _env() -> dict[str, str]:
-    env = dict(os.environ)
-    for var in ("SIM", "JOBS", "SCALE", "ENGINE", "REPRO_TRAIN_MODULE", "SEEDS", "SIM_KEYS"):
-        env.pop(var, None)  # the test sets every option explicitly
-    return env
-
-
-def _processes_mentioning(text: str) -> list[int]:
-    """PIDs of live processes whose command line contains `text` (our tmp root)."""
-    pids = []
-    for d in Path("/proc").iterdir():
-        if d.name.isdigit():
-            try:
-                if text in (d / "cmdline").read_bytes().replace(b"\0", b" ").decode(errors="replace"):
-                    pids.append(int(d.name))
-            except OSError:
-                pass
-    return pids
-
-
-def _complete(root: Path, specs: list[runs.RunSpec]) -> list[runs.RunSpec]:
-    return [s for s in specs if (read_manifest(runs.run_dir(root, s.task, s.algo, s.seed)) or {})
-            .get("status") == "complete"]
-
-
-def _digest(root: Path, spec: runs.RunSpec) -> str:
-    return hashlib.sha256((runs.run_dir(root, spec.task, spec.algo, spec.seed)
-                           / "episodes.csv").read_bytes()).hexdigest()
-
-
-def _stop(proc: subprocess.Popen) -> None:
-    if proc.poll() is None:
-        proc.send_signal(signal.SIGINT)
-        try:
-            proc.wait(timeout=20)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait()
 
 
 def test_runs_of_another_engine_live_apart(tmp_path):
@@ -99,35 +56,9 @@ def test_signals_held_defers_ctrl_c_past_the_launch_and_children_get_the_default
 
 
 @pytest.fixture(scope="module")
-def cart_table(tmp_path_factory):
-    """Run the smoke pipeline, interrupt it after a few runs, then finish it."""
-    base = tmp_path_factory.mktemp("repro")
-    root = runs.scale_root("smoke", base)
-    specs = runs.specs("cart-table", "smoke")
-    t0 = time.monotonic()
-    first = subprocess.Popen(_repro("figures-cart-table", "--root", str(base), "--jobs", "2"),
-                             cwd=REPO, env=_env(), stdout=subprocess.PIPE,
-                             stderr=subprocess.STDOUT, text=True)
-    try:
-        deadline = time.monotonic() + 240
-        while len(_complete(root, specs)) < 6 and first.poll() is None:
-            assert time.monotonic() < deadline, "no progress in the first pipeline"
-            time.sleep(0.2)
-        first.send_signal(signal.SIGINT)
-        out1, _ = first.communicate(timeout=60)
-    finally:
-        _stop(first)
-    time.sleep(0.5)
-    leftovers = _processes_mentioning(str(base))
-    done_before = _complete(root, specs)
-    digests = {s.name: _digest(root, s) for s in done_before}
-    second = subprocess.run(_repro("figures-cart-table", "--root", str(base), "--jobs", "2"),
-                            cwd=REPO, env=_env(), capture_output=True, text=True, timeout=600)
-    wall = time.monotonic() - t0
-    print(f"smoke cart-table pipeline wall time (both invocations): {wall:.1f} s")
-    return dict(root=root, specs=specs, first_rc=first.returncode, first_out=out1,
-                leftovers=leftovers, done_before=done_before, digests=digests,
-                second=second, wall=wall)
+def cart_table(smoke_cart_table_pipeline):
+    """The smoke pipeline, interrupted after a few runs and finished (tests/conftest.py)."""
+    return smoke_cart_table_pipeline
 
 
 def test_interrupt_stops_every_job(cart_table):
