@@ -57,10 +57,16 @@ claims:
     summary: that first-episode score is about −2000
     statement: the first-episode score at a certain start of training was large and negative (i.e., about -2000).
     source: {section: "4.2", sentence: "Notably, in the five implementations of the model-based MPC method, the first-episode score at a certain start of training was large and negative (i.e., about -2000)."}
-    rule: {kind: not_comparable,
-           reason: "Eq. (24) squares the ZMP, whose unit (m, cm or mm) the paper never states, so the size of a score is not comparable; our ZMP unit is the one BipedEnv documents",
-           report: {algorithm: mbmpc, metric: first_score, paper_value: -2000}}
-    rule_text: Reported only; the sign and shape are tested by f13-mpc-first-episode-negative.
+    rule: {kind: first_episode_about, algorithm: mbmpc, value: -2000, factor: 2}
+    only_under: {zmp_unit: cm}
+    only_under_reason: >
+      Eq. (24) squares the ZMP, whose unit (m, cm or mm) the paper never states, so the size of a
+      score depends on it; in metres no episode score can be negative at all (see
+      f13-mpc-first-episode-negative). Under the centimetre reading (the verdict map's
+      zmp_unit=cm) the number is tested.
+    rule_text: >
+      At least one MPC run's first-episode score lies within a factor of 2 of −2000 (between
+      −4000 and −1000): "about" read generously. Testable only under the centimetre reading.
 
   - id: f13-mpc-flat-after-60
     summary: the MPC curve is flat after 60 episodes

@@ -417,6 +417,21 @@ def rule_first_episode_low(df, algorithm, **_) -> Outcome:
                    f"needs ≥ 1 such run; found {len(hits)} (seeds {hits})")
 
 
+def rule_first_episode_about(df, algorithm, value, factor, **_) -> Outcome:
+    """At least one run's first-episode score is "about" ``value``: within a factor of
+    ``factor`` of it, on the same side of zero (the paper's "at a certain start of training")."""
+    low, high = sorted((value * factor, value / factor))
+    firsts = {seed: float(run.sort_values("episode")["score"].iloc[0])
+              for seed, run in df[df.algorithm == algorithm].groupby("seed")}
+    if not firsts:
+        return _not_testable(f"no runs of {algorithm}")
+    hits = [seed for seed, f in firsts.items() if low <= f <= high]
+    return Outcome("reproduced" if hits else "not reproduced",
+                   f"{ALGO_LABELS[algorithm]} first-episode scores: "
+                   + ", ".join(f"{f:.4g}" for f in firsts.values()),
+                   f"needs ≥ 1 run within [{low:.4g}, {high:.4g}]; found {len(hits)} (seeds {hits})")
+
+
 def rule_runs_per_group(df, tasks, algorithms, n, **_) -> Outcome:
     """Every (task, algorithm) has exactly n complete runs: the paper's protocol."""
     counts = {(t, a): df[(df.task == t) & (df.algorithm == a)]["seed"].nunique()

@@ -425,7 +425,10 @@ def report(table: pd.DataFrame, learn: pd.DataFrame, configs: list[Configuration
            "Against the default's verdict; a change to or from *inconclusive* is marked "
            "(undecided): the runs there cannot decide either way, and the intervals say how "
            "many more would.", ""]
-    md += [f"- {f}" for f in flips] or ["- nothing: every configuration gives the default's verdicts"]
+    if DEFAULT not in names:
+        md += ["- the default configuration is not in this map: nothing to compare with"]
+    else:
+        md += [f"- {f}" for f in flips] or ["- nothing: every configuration gives the default's verdicts"]
     md += ["", "## Per claim", ""] + [f"- {line}" for line in per_claim]
     if len(learn):
         md += ["", "## Learnability of each cart-table reading", "",

@@ -302,3 +302,8 @@ def test_unit_dependent_claim_is_not_comparable_under_metres():
     assert diff.evaluate(claim, df).verdict == "not comparable"
     first_low = df.assign(score=np.where(df.episode == 1, -2000.0, df.score))
     assert diff.evaluate(claim, first_low, readings={"zmp_unit": "cm"}).verdict == "reproduced"
+    about = {c["id"]: c for c in diff.load_claims("13")["claims"]}["f13-mpc-minus-2000"]
+    assert diff.evaluate(about, first_low).verdict == "not comparable"
+    assert diff.evaluate(about, first_low, readings={"zmp_unit": "cm"}).verdict == "reproduced"
+    far = df.assign(score=np.where(df.episode == 1, -9000.0, df.score))
+    assert diff.evaluate(about, far, readings={"zmp_unit": "cm"}).verdict == "not reproduced"
