@@ -127,6 +127,8 @@ axes:
           and units)
       cm:
         env: {zmp_unit: cm}
+        # MB-MPC's in-graph reward must be the env's: its ZMP scale follows the unit
+        hyperparams: {algorithms: [mbmpc], params: {zmp_scale: 100.0}}
         why: >
           the only unit that fits the paper's "about -2000" first-episode MPC score; a ZMP at the
           toe then costs ≈ -134 per step, so standing can be worse than falling

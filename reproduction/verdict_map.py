@@ -214,7 +214,8 @@ def plan(config: Configuration, families: dict, base: Path, scale: str,
         factor_parts = [f"{s.axis}={s.value}" for s in settings if s.episodes_factor != 1.0]
         for algo in runs.group_algos(group):
             changes = _changes_for(algo, settings, FAMILIES[family].name)
-            parts = env_parts + factor_parts + sorted({f"{s.axis}={s.value}" for _, s in changes.values()})
+            parts = list(dict.fromkeys(env_parts + factor_parts
+                                       + sorted({f"{s.axis}={s.value}" for _, s in changes.values()})))
             root = runs.scale_root(scale, base if not parts else base / "verdict-map" / _slug(parts))
             hp_dir = _write_hyperparams(root, family, algo, changes) if changes else None
             for task in runs.group_tasks(group):
