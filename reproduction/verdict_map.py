@@ -274,9 +274,11 @@ def measured_run_seconds(base: Path) -> dict[tuple[str, str, int], float]:
 def estimate(planned: list[PlannedRun], base: Path, scale: str, workers: int) -> tuple[int, float]:
     """(runs still to make, estimated wall seconds on `workers`) from measured per-run times."""
     measured = measured_run_seconds(base)
-    todo = [p for p in planned if (read_manifest(runs.run_dir(p.root, p.spec.task, p.spec.algo,
-                                                              p.spec.seed)) or {}).get("status")
-            != "complete"]
+    todo = []
+    for root in dict.fromkeys(p.root for p in planned):   # what the pipeline will not reuse
+        mine = [p for p in planned if p.root == root]
+        reuse = set(pipeline.plan(root, [p.spec for p in mine])[0])
+        todo += [p for p in mine if p.spec not in reuse]
     total = 0.0
     for p in todo:
         key = (p.spec.task, p.spec.algo, p.spec.episodes)
