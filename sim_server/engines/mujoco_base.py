@@ -47,12 +47,12 @@ from .base import (
     SceneObject,
     SignalStore,
 )
+from .joint_commands import FORCE, JOINT_MODES, PASSIVE, POSITION, VELOCITY, JointCommands
 from .mujoco_import import import_mujoco
 from .vision import make_sensor
 
 mujoco = import_mujoco()
 
-PASSIVE, FORCE, VELOCITY, POSITION = "passive", "force", "velocity", "position"
 _STATE = mujoco.mjtState.mjSTATE_INTEGRATION
 _IDENTITY = ((0.0, 0.0, 0.0), (0.0, 0.0, 0.0, 1.0))
 
@@ -97,7 +97,7 @@ class _Entry:
     commands: dict = field(default_factory=dict)
 
 
-class MujocoEngine(Engine):
+class MujocoEngine(JointCommands, Engine):
     """Base of every MuJoCo scene; subclasses implement :meth:`mjcf` and :meth:`build`."""
 
     engine_name = "mujoco"
@@ -193,18 +193,7 @@ class MujocoEngine(Engine):
         self.vision_sensors[handle] = sensor
         return self._register(_Entry(sensor.obj))
 
-    def handle_of(self, alias: str) -> int:
-        return self._by_alias[alias]
-
     # --- scene description ---------------------------------------------------------------------
-    def objects(self) -> list[SceneObject]:
-        return [e.obj for e in self._entries]
-
-    def _entry(self, handle: int) -> _Entry:
-        if not isinstance(handle, int) or not 0 <= handle < len(self._entries):
-            raise EngineError("object does not exist.")
-        return self._entries[handle]
-
     def _joint(self, handle: int) -> _Entry:
         e = self._entry(handle)
         if e.obj.object_type != OBJECT_JOINT:
@@ -287,23 +276,6 @@ class MujocoEngine(Engine):
         self.data.qpos[e.qpos] = float(position)
         mujoco.mj_forward(self.model, self.data)
 
-    def set_joint_target_force(self, handle: int, force: float) -> None:
-        e = self._joint(handle)
-        force = float(force)
-        if e.mode == FORCE:
-            if e.force_limit is not None:
-                force = max(-e.force_limit, min(e.force_limit, force))
-            e.target_force = force
-        elif e.mode in (VELOCITY, POSITION):
-            e.max_force = abs(force)
-            self._apply_motor(e)
-        else:
-            raise EngineError("joint is passive: it has no force control.")
-
-    def get_joint_target_force(self, handle: int) -> float:
-        e = self._joint(handle)
-        return e.target_force if e.mode == FORCE else e.max_force
-
     def get_joint_force(self, handle: int) -> float:
         e = self._joint(handle)
         if e.mode == FORCE:
@@ -327,20 +299,6 @@ class MujocoEngine(Engine):
         else:
             jac = d.efc_J.reshape(d.nefc, m.nv)
         return float(sum(jac[r, e.dof] * d.efc_force[r] for r in rows))
-
-    def set_joint_target_velocity(self, handle: int, target: float) -> None:
-        e = self._joint(handle)
-        if e.mode != VELOCITY:
-            raise EngineError("joint is not in velocity control mode.")
-        e.target_velocity = float(target)
-        self._apply_motor(e)
-
-    def set_joint_target_position(self, handle: int, target: float) -> None:
-        e = self._joint(handle)
-        if e.mode != POSITION:
-            raise EngineError("joint is not in position control mode.")
-        e.target_position = float(target)
-        self._apply_motor(e)
 
     def _apply_motor(self, e: _Entry) -> None:
         m = self.model

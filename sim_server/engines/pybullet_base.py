@@ -49,6 +49,7 @@ from .base import (
     SignalStore,
 )
 from .created import PRIMITIVE_CUBOID, PRIMITIVE_SPHEROID, Created
+from .joint_commands import FORCE, JOINT_MODES, PASSIVE, POSITION, VELOCITY, JointCommands
 from .pybullet_import import import_pybullet
 from .vision import BACKGROUND, VisionSensor, make_sensor
 
@@ -56,8 +57,6 @@ p = import_pybullet()
 
 GRAVITY = 9.81  # m/s², along -z
 
-PASSIVE, FORCE, VELOCITY, POSITION = "passive", "force", "velocity", "position"
-_JOINT_MODES = (PASSIVE, FORCE, VELOCITY, POSITION)
 _IDENTITY_POSE = ((0.0, 0.0, 0.0), (0.0, 0.0, 0.0, 1.0))
 
 
@@ -81,7 +80,7 @@ class _Entry:
     commands: dict = field(default_factory=dict)  # snapshot taken by start()
 
 
-class PybulletEngine(Engine):
+class PybulletEngine(JointCommands, Engine):
     """Base of every pybullet scene; subclasses implement :meth:`build`."""
 
     engine_name = "pybullet"
@@ -108,9 +107,6 @@ class PybulletEngine(Engine):
     def build(self) -> None:
         """Create the bodies with ``self.client`` and register objects, parents first."""
         raise NotImplementedError
-
-    def handle_of(self, alias: str) -> int:
-        return self._by_alias[alias]
 
     def add_shape(
         self,
@@ -140,7 +136,7 @@ class PybulletEngine(Engine):
         max_force: float = 0.0,
     ) -> int:
         """Register joint ``joint`` of ``body`` with a fixed control mode; returns its handle."""
-        if mode not in _JOINT_MODES:
+        if mode not in JOINT_MODES:
             raise ValueError(f"unknown joint mode {mode!r}")
         kind = p.getJointInfo(body, joint, physicsClientId=self.client)[2]
         joint_type = {p.JOINT_REVOLUTE: JOINT_REVOLUTE, p.JOINT_PRISMATIC: JOINT_PRISMATIC}.get(kind)
@@ -176,14 +172,6 @@ class PybulletEngine(Engine):
         self._by_alias[entry.obj.alias] = entry.obj.handle
 
     # --- scene description -----------------------------------------------------------------
-    def objects(self) -> list[SceneObject]:
-        return [e.obj for e in self._entries]
-
-    def _entry(self, handle: int) -> _Entry:
-        if not isinstance(handle, int) or not 0 <= handle < len(self._entries):
-            raise EngineError("object does not exist.")
-        return self._entries[handle]
-
     def _joint(self, handle: int) -> _Entry:
         entry = self._entry(handle)
         if entry.obj.object_type != OBJECT_JOINT:
@@ -283,24 +271,6 @@ class PybulletEngine(Engine):
         velocity = self._joint_state(e)[1]
         p.resetJointState(e.body, e.index, float(position), velocity, physicsClientId=self.client)
 
-    def set_joint_target_force(self, handle: int, force: float) -> None:
-        """FORCE mode: force/torque applied from the next pass on (clipped); motors: max force."""
-        e = self._joint(handle)
-        force = float(force)
-        if e.mode == FORCE:
-            if e.force_limit is not None:
-                force = max(-e.force_limit, min(e.force_limit, force))
-            e.target_force = force
-        elif e.mode in (VELOCITY, POSITION):
-            e.max_force = abs(force)
-            self._apply_motor(e)
-        else:
-            raise EngineError("joint is passive: it has no force control.")
-
-    def get_joint_target_force(self, handle: int) -> float:
-        e = self._joint(handle)
-        return e.target_force if e.mode == FORCE else e.max_force
-
     def get_joint_force(self, handle: int) -> float:
         """FORCE mode: the applied (clipped) force; motors: the last motor force; passive: 0."""
         e = self._joint(handle)
@@ -309,20 +279,6 @@ class PybulletEngine(Engine):
         if e.mode == PASSIVE:
             return 0.0
         return self._joint_state(e)[3]
-
-    def set_joint_target_velocity(self, handle: int, target: float) -> None:
-        e = self._joint(handle)
-        if e.mode != VELOCITY:
-            raise EngineError("joint is not in velocity control mode.")
-        e.target_velocity = float(target)
-        self._apply_motor(e)
-
-    def set_joint_target_position(self, handle: int, target: float) -> None:
-        e = self._joint(handle)
-        if e.mode != POSITION:
-            raise EngineError("joint is not in position control mode.")
-        e.target_position = float(target)
-        self._apply_motor(e)
 
     def _apply_motor(self, e: _Entry) -> None:
         # pybullet motors persist across steps, so they are set only when a command changes.
