@@ -195,6 +195,14 @@ def hyperparameter_files(spec: RunSpec) -> dict[str, str]:
     return {str(f.relative_to(base)): f.read_text() for f in sorted(base.glob("*/*.yaml"))}
 
 
+def install_hyperparameter_files(files: dict[str, str], dest: Path) -> str:
+    """Write ``hyperparameter_files``'s files under ``dest`` (on the task's node); its path."""
+    for rel, text in files.items():
+        (dest / rel).parent.mkdir(parents=True, exist_ok=True)
+        (dest / rel).write_text(text)
+    return str(dest)
+
+
 def train_task(spec: RunSpec, engine: str | None, train_module: str, store: Any,
                snapshot_every_s: float, hp_files: dict[str, str] | None = None) -> dict:
     """One run on whatever node this lands on (a Ray task): resume from the store's newest
@@ -218,10 +226,8 @@ def train_task(spec: RunSpec, engine: str | None, train_module: str, store: Any,
     out = work / f"{spec.task}-{spec.algo}-seed{spec.seed}"
     out.mkdir()
     if hp_files:
-        for rel, text in hp_files.items():
-            (work / "hyperparams" / rel).parent.mkdir(parents=True, exist_ok=True)
-            (work / "hyperparams" / rel).write_text(text)
-        spec = dataclasses.replace(spec, hyperparams=str(work / "hyperparams"))
+        spec = dataclasses.replace(spec, hyperparams=install_hyperparameter_files(
+            hp_files, work / "hyperparams"))
     proc: subprocess.Popen | None = None
 
     def ship() -> bool:

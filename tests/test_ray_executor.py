@@ -412,7 +412,7 @@ def test_a_runs_own_hyperparameter_directory_travels_with_its_task(tmp_path):
     """Ablation and verdict-map runs name a hyperparameter directory only the driver has: its
     files go with the task (no shared filesystem), and the trainer validates them there."""
     from client import hparams
-    from reproduction.ray_executor import hyperparameter_files
+    from reproduction.ray_executor import hyperparameter_files, install_hyperparameter_files
     src = hparams.hyperparams_dir() / "cart_table" / "ddpg.yaml"
     (tmp_path / "hp" / "cart_table").mkdir(parents=True)
     (tmp_path / "hp" / "cart_table" / "ddpg.yaml").write_text(src.read_text().replace(
@@ -420,9 +420,6 @@ def test_a_runs_own_hyperparameter_directory_travels_with_its_task(tmp_path):
     spec = runs.RunSpec("cart-table-1", "ddpg", 1, 3, 30, str(tmp_path / "hp"))
     files = hyperparameter_files(spec)
     assert list(files) == ["cart_table/ddpg.yaml"]
-    node = tmp_path / "node" / "hyperparams"          # what train_task writes on the far node
-    for rel, text in files.items():
-        (node / rel).parent.mkdir(parents=True, exist_ok=True)
-        (node / rel).write_text(text)
+    node = install_hyperparameter_files(files, tmp_path / "node" / "hyperparams")  # as train_task does
     assert hparams.load("cart_table", "ddpg", node).params["gamma"] == 0.95
     assert hyperparameter_files(runs.RunSpec("cart-table-1", "ddpg", 1, 3, 30)) == {}

@@ -11,15 +11,15 @@ from __future__ import annotations
 
 from typing import Any
 
-from .base import EngineError, SceneObject
+from .base import OBJECT_JOINT, OBJECT_SHAPE, EngineError, SceneObject
 
 PASSIVE, FORCE, VELOCITY, POSITION = "passive", "force", "velocity", "position"
 JOINT_MODES = (PASSIVE, FORCE, VELOCITY, POSITION)
 
 
 class JointCommands:
-    """Mixin for an Engine with ``_entries``, ``_by_alias``, ``_joint(handle)`` and
-    ``_apply_motor(entry)``."""
+    """Mixin for an Engine with ``_entries``, ``_by_alias`` and ``_apply_motor(entry)``: the
+    lookups of an entry by handle (any object, a joint, a shape) and the joint commands."""
 
     _entries: list
     _by_alias: dict[str, int]
@@ -34,6 +34,18 @@ class JointCommands:
         if not isinstance(handle, int) or not 0 <= handle < len(self._entries):
             raise EngineError("object does not exist.")
         return self._entries[handle]
+
+    def _joint(self, handle: int) -> Any:
+        e = self._entry(handle)
+        if e.obj.object_type != OBJECT_JOINT:
+            raise EngineError("object is not a joint.")
+        return e
+
+    def _shape(self, handle: int) -> Any:
+        e = self._entry(handle)
+        if e.obj.object_type != OBJECT_SHAPE:
+            raise EngineError("object is not a shape.")
+        return e
 
     def set_joint_target_force(self, handle: int, force: float) -> None:
         """FORCE mode: force/torque applied from the next pass on (clipped); motors: max force."""

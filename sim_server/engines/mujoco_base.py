@@ -194,18 +194,6 @@ class MujocoEngine(JointCommands, Engine):
         return self._register(_Entry(sensor.obj))
 
     # --- scene description ---------------------------------------------------------------------
-    def _joint(self, handle: int) -> _Entry:
-        e = self._entry(handle)
-        if e.obj.object_type != OBJECT_JOINT:
-            raise EngineError("object is not a joint.")
-        return e
-
-    def _shape(self, handle: int) -> _Entry:
-        e = self._entry(handle)
-        if e.obj.object_type != OBJECT_SHAPE:
-            raise EngineError("object is not a shape.")
-        return e
-
     # --- lifecycle -----------------------------------------------------------------------------
     def start(self) -> None:
         m, d = self.model, self.data

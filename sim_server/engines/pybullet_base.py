@@ -172,18 +172,6 @@ class PybulletEngine(JointCommands, Engine):
         self._by_alias[entry.obj.alias] = entry.obj.handle
 
     # --- scene description -----------------------------------------------------------------
-    def _joint(self, handle: int) -> _Entry:
-        entry = self._entry(handle)
-        if entry.obj.object_type != OBJECT_JOINT:
-            raise EngineError("object is not a joint.")
-        return entry
-
-    def _shape(self, handle: int) -> _Entry:
-        entry = self._entry(handle)
-        if entry.obj.object_type != OBJECT_SHAPE:
-            raise EngineError("object is not a shape.")
-        return entry
-
     # --- lifecycle -------------------------------------------------------------------------
     def start(self) -> None:
         """Snapshot world state and joint commands; the scene as set while stopped is the start."""
