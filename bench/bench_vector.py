@@ -5,7 +5,9 @@
   core); Gymnasium's ``AsyncVectorEnv`` with 2 worker processes each stepping ``CartTableEnv``
   in-process (``sim_server.local.LocalClient``: no wire at all). Both engines.
 - per call: raw pyzmq round trip, ``sim.getSimulationTime``, ``sim.step`` and the same pass
-  in-process (reference engine, one instance).
+  in-process (reference engine, one instance); wall time, and the CPU time the answering process
+  (echo or sim server) and the calling process spend per call, which other jobs on the machine
+  disturb far less than the wall time (``--calls``: this section alone).
 - biped env steps/s: one ``BipedEnv`` over the wire against ``BipedVectorEnv`` with 16 instances
   in one server (no ball, waist locked: the robots stand; resets untimed).
 - fall probability, locked waist: ``run_impact`` one episode at a time against
@@ -93,7 +95,19 @@ def measure_envs(rounds: int = 3) -> dict[str, float]:
     return {k: statistics.median(v) for k, v in samples.items()}
 
 
-def measure_calls(rounds: int = 5, n: int = 500) -> dict[str, float]:
+CPU_KEYS = [f"{name}: {side} CPU" for name in ("raw pyzmq round trip", "sim.getSimulationTime",
+                                               "sim.step") for side in ("answering", "calling")]
+
+
+def _process_cpu_s(pid: int) -> float:
+    """CPU seconds used so far by process ``pid`` (utime + stime; 10 ms ticks, so per-call
+    values need a few thousand calls)."""
+    with open(f"/proc/{pid}/stat") as f:
+        fields = f.read().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
+def measure_calls(rounds: int = 5, n: int = 2000) -> dict[str, float]:
     """µs per call: the raw floor, two server calls and the pass they wait for."""
     echo = subprocess.Popen([sys.executable, "-c", ECHO], stdout=subprocess.PIPE, text=True)
     srv = SimServerProcess(scene="cart_table", engine="reference")
@@ -115,10 +129,17 @@ def measure_calls(rounds: int = 5, n: int = 500) -> dict[str, float]:
         eng.start()
         cases = {"raw pyzmq round trip": raw_rt, "sim.getSimulationTime": sim.getSimulationTime,
                  "sim.step": sim.step, "reference pass in-process": lambda: eng.step(0.01)}
-        samples: dict[str, list[float]] = {k: [] for k in cases}
+        answering = {"raw pyzmq round trip": echo.pid, "sim.getSimulationTime": srv.pid,
+                     "sim.step": srv.pid}
+        samples: dict[str, list[float]] = {k: [] for k in [*cases, *CPU_KEYS]}
         for _ in range(rounds):
             for name, fn in cases.items():
+                pid = answering.get(name)
+                s0, c0 = (_process_cpu_s(pid) if pid else 0.0), time.process_time()
                 samples[name].append(_time_per_call(fn, n))
+                if pid:
+                    samples[f"{name}: answering CPU"].append((_process_cpu_s(pid) - s0) / n * 1e6)
+                    samples[f"{name}: calling CPU"].append((time.process_time() - c0) / n * 1e6)
         sim.stopSimulation()
         client.close()
         raw.send(b"quit")
@@ -139,9 +160,7 @@ FALL_TARGET = 4.0  # × one episode at a time
 
 def _server_cpu_s(env) -> float:
     """CPU seconds used so far by an env's embedded server process."""
-    with open(f"/proc/{env.connection.server_pid}/stat") as f:
-        fields = f.read().rsplit(")", 1)[1].split()
-    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")  # utime + stime
+    return _process_cpu_s(env.connection.server_pid)
 
 
 def _children_cpu_s() -> float:
@@ -207,7 +226,33 @@ def measure_fall_probability(full: bool = False) -> dict[str, Any]:
     return out
 
 
+def print_calls(calls: dict[str, float]) -> None:
+    raw = calls["raw pyzmq round trip"]
+    print("\n== per call (µs, medians; reference engine, one instance) ==")
+    for name in ("raw pyzmq round trip", "sim.getSimulationTime", "sim.step",
+                 "reference pass in-process"):
+        us = calls[name]
+        cpu = (f"   CPU: answering {calls[name + ': answering CPU']:5.1f}, calling "
+               f"{calls[name + ': calling CPU']:5.1f}" if name + ": calling CPU" in calls else "")
+        print(f"  {name:<30}{us:9.1f} µs   {us / raw:5.2f}× raw{cpu}")
+    added = calls["sim.getSimulationTime"] - raw
+    step_added = calls["sim.step"] - raw - calls["reference pass in-process"]
+    print(f"  sim.getSimulationTime = raw + {added:.1f} µs (target ≤ +30): "
+          f"{'OK' if added <= 30 else 'MISSED'}")
+    print(f"  sim.step = raw + pass + {step_added:.1f} µs (target ≤ +30): "
+          f"{'OK' if step_added <= 30 else 'MISSED'}")
+    cpu = {name: calls[f"{name}: answering CPU"] + calls[f"{name}: calling CPU"]
+           for name in ("raw pyzmq round trip", "sim.getSimulationTime", "sim.step")}
+    print(f"  CPU of both ends over raw's: sim.getSimulationTime +"
+          f"{cpu['sim.getSimulationTime'] - cpu['raw pyzmq round trip']:.1f} µs, sim.step +"
+          f"{cpu['sim.step'] - cpu['raw pyzmq round trip'] - calls['reference pass in-process']:.1f}"
+          f" µs over raw + pass (load average {os.getloadavg()[0]:.1f})")
+
+
 def main() -> None:
+    if "--calls" in sys.argv[1:]:
+        print_calls(measure_calls())
+        return
     full = "--full" in sys.argv[1:]
     res = measure_envs()
     print("\n== vector envs: cart-table env steps/s (medians; ratios against the single env over "
@@ -224,17 +269,7 @@ def main() -> None:
         print(f"  {engine}: {N} instances over the wire {best:,.0f} steps/s (target ≥ {target:,}): "
               f"{'OK' if best >= target else 'MISSED'}; vs AsyncVectorEnv(2) {best / gym_async:.1f}× "
               f"(target ≥ 2×): {'OK' if best >= 2 * gym_async else 'MISSED'}")
-    calls = measure_calls()
-    raw = calls["raw pyzmq round trip"]
-    print("\n== per call (µs, medians; reference engine, one instance) ==")
-    for name, us in calls.items():
-        print(f"  {name:<42}{us:9.1f} µs   {us / raw:5.2f}× raw")
-    added = calls["sim.getSimulationTime"] - raw
-    step_added = calls["sim.step"] - raw - calls["reference pass in-process"]
-    print(f"  sim.getSimulationTime = raw + {added:.1f} µs (target ≤ +30): "
-          f"{'OK' if added <= 30 else 'MISSED'}")
-    print(f"  sim.step = raw + pass + {step_added:.1f} µs (target ≤ +30): "
-          f"{'OK' if step_added <= 30 else 'MISSED'}")
+    print_calls(measure_calls())
     biped = measure_biped()
     ratio = biped["vector"] / biped["single"]
     cpu_ratio = biped["single cpu"] / biped["vector cpu"]

@@ -49,6 +49,15 @@ BARRIER_TIMEOUT_S = 10.0      # how long a stepping client may leave others wait
 EVICTION_SCAN = 64            # how many of the least recently active states eviction looks at
 VERSION_MISMATCH = "The client ZeroMQ remote API version does not match CoppeliaSim's version"
 
+# The message loop calls pyzmq's compiled socket methods with int flags, not its Python layer
+# (send_multipart, recv_multipart, Socket.poll), which builds IntFlag enums and a new Poller on
+# every call: ≈ 12 µs per request and reply on this VM, a third of the per-call budget
+# (docs/protocol.md, Speed; bench/bench_protocol.py).
+_send_frame, _recv_frame, _socket_option = zmq.backend.Socket.send, zmq.backend.Socket.recv, \
+    zmq.backend.Socket.get
+_SNDMORE, _RCVMORE, _EVENTS, _POLLIN = (int(f) for f in (zmq.SNDMORE, zmq.RCVMORE, zmq.EVENTS,
+                                                         zmq.POLLIN))
+
 
 def normalize_bind(bind: str) -> str:
     """``tcp://host:0`` -> ``tcp://host:*``: port 0 means "any free port" to most servers, but
@@ -186,20 +195,21 @@ class SimServer:
 
     def serve_forever(self, watch_parent: int | None = None) -> None:
         last_gc = time.monotonic()
+        poll_list = [(self.socket, _POLLIN)]
         try:
             while not self._stop.is_set():
                 timeout_ms = self._poll_timeout_ms()
-                if self.socket.poll(timeout_ms, zmq.POLLIN):
+                if zmq.zmq_poll(poll_list, timeout_ms):
                     # drain what is there before deciding on a pass; EVENTS instead of a
                     # NOBLOCK recv that raises zmq.Again: no exception on the hot path.
                     # Fair draining: once a held call's pass may run, it runs before the next
                     # message (ZeroMQ already reads the connections round-robin), so a flood
                     # delays a stepping client by one message, not by a batch.
                     for _ in range(1000):
-                        self._handle(self.socket.recv_multipart())
+                        self._handle(self._recv())
                         if self.held and self._pass_allowed():
                             break
-                        if not self.socket.getsockopt(zmq.EVENTS) & zmq.POLLIN:
+                        if not _socket_option(self.socket, _EVENTS) & _POLLIN:
                             break
                 if self._pass_allowed() and self._realtime_ready():
                     self._advance()
@@ -423,8 +433,17 @@ class SimServer:
                                 f"(limit {self.max_clients} clients)")
 
     # --- messages ----------------------------------------------------------------------------
+    def _recv(self) -> list[bytes]:
+        frames = [_recv_frame(self.socket, 0)]
+        while _socket_option(self.socket, _RCVMORE):
+            frames.append(_recv_frame(self.socket, 0))
+        return frames
+
     def _send(self, envelope: list[bytes], payload: dict) -> None:
-        self.socket.send_multipart(envelope + [cbor2.dumps(payload)])
+        data = cbor2.dumps(payload)
+        for frame in envelope:
+            _send_frame(self.socket, frame, _SNDMORE)
+        _send_frame(self.socket, data, 0)
 
     def _reply(self, envelope: list[bytes], client: ClientState | None, payload: dict) -> None:
         if client is not None:

@@ -35,6 +35,10 @@ from zmq.utils.monitor import recv_monitor_message
 SERVER_PUBLIC_KEY = "server.key"
 CLIENT_KEY_PAIR = "client.key_secret"
 _FAST_POLL_MS = 100  # a reply not there by then: watch the connection's events too
+# Each call goes through pyzmq's compiled socket methods, not its Python layer (Socket.poll
+# builds a Poller per call): a few µs of the per-call budget (bench/bench_vector.py --calls).
+_POLLIN = int(zmq.POLLIN)
+_send_frame = zmq.backend.Socket.send
 _MONITOR_EVENTS = (zmq.EVENT_CONNECTED | zmq.EVENT_DISCONNECTED | zmq.EVENT_HANDSHAKE_SUCCEEDED
                    | zmq.EVENT_HANDSHAKE_FAILED_NO_DETAIL | zmq.EVENT_HANDSHAKE_FAILED_PROTOCOL
                    | zmq.EVENT_HANDSHAKE_FAILED_AUTH)
@@ -84,8 +88,12 @@ def _to_plain(obj: Any) -> Any:
     raise TypeError(f"cannot send {type(obj).__name__} to the sim server")
 
 
+def _encode_plain(encoder: Any, value: Any) -> None:
+    encoder.encode(_to_plain(value))
+
+
 def _encode(obj: Any) -> bytes:
-    return cbor2.dumps(obj, default=lambda enc, value: enc.encode(_to_plain(value)))
+    return cbor2.dumps(obj, default=_encode_plain)
 
 
 class RemoteApiClient:
@@ -158,12 +166,13 @@ class RemoteApiClient:
         if self._sent == 1:
             req.update(ver=2, lang="python", timeout=self.idle_timeout_s)
         assert self._socket is not None, "client is closed"
-        self._socket.send(_encode(req))
+        _send_frame(self._socket, _encode(req), 0)
 
     def _raw_recv(self) -> dict:
         assert self._socket is not None, "client is closed"
         start = time.monotonic()
-        if not self._socket.poll(min(_FAST_POLL_MS, int(self.timeout_s * 1000))):
+        if not zmq.zmq_poll([(self._socket, _POLLIN)],
+                            min(_FAST_POLL_MS, int(self.timeout_s * 1000))):
             self._await_reply(start)
         reply = cbor2.loads(self._socket.recv())
         if not isinstance(reply, dict):
