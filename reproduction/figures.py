@@ -61,13 +61,18 @@ def _reference(ax, ref: dict | None, task: str, color: str, label: str | None,
         ax.axhline(ref[task], color=color, ls=style, lw=1.2, label=label)
 
 
-def _crosscheck(ax, others: pd.DataFrame | None, task: str | None, prefix: str = "sb3-",
-                algo: str | None = None, col: str = "running_score", legend: bool = False) -> None:
+def _crosscheck(ax, others: pd.DataFrame | None, task: str | None, upto: int,
+                prefix: str = "sb3-", algo: str | None = None, col: str = "running_score",
+                legend: bool = False) -> None:
     """Stable-Baselines3's curves on our env (``reproduction.crosscheck``), thin grey, mean over
-    its runs: in the panel of the algorithm of the same name (``algo``), or all of them."""
+    its runs: in the panel of the algorithm of the same name (``algo``), or all of them. Only
+    its first ``upto`` episodes (the panel's own runs' count): it counts a step budget, so where
+    its episodes are short it has several times ours, and drawn whole they would squeeze the
+    paper's curves into a corner (its whole runs: ``results/crosscheck.md``)."""
     if others is None or not len(others):
         return
     rows = others if task is None else others[others.task == task]
+    rows = rows[rows.episode <= upto]
     styles = ("-", "--", ":", "-.")
     for i, (label, runs) in enumerate(rows.groupby("algorithm")):
         name = label[len(prefix):] if label.startswith(prefix) else label
@@ -116,7 +121,8 @@ def figure_9(df: pd.DataFrame, out_dir: Path, ref: dict[str, float] | None = Non
                     _band(ax, t, "running_score", color, TASK_LABELS[task].split(" (")[0])
                 _reference(ax, ref, task, color, None)
                 _reference(ax, floor, task, color, None, dotted=True)
-                _crosscheck(ax, others, task, algo=algo)
+                _crosscheck(ax, others, task, int(table[table.algorithm == algo].episode.max()),
+                            algo=algo)
             ax.set_title(ALGO_LABELS[algo])
             ax.set_xlabel("Episode")
         for ax in axes[:, 0]:
@@ -132,7 +138,7 @@ def figure_9(df: pd.DataFrame, out_dir: Path, ref: dict[str, float] | None = Non
             labels.append("zero force (task colour)")
         if others is not None and len(others):
             handles.append(plt.Line2D([], [], color="0.45", lw=0.9))
-            labels.append("Stable-Baselines3, same algorithm (grey)")
+            labels.append("Stable-Baselines3, same algorithm (grey; as many episodes)")
         if name != "figure-9":
             fig.suptitle("Extension beyond the paper: SAC beside the paper's DDPG")
         fig.legend(handles, labels, loc="lower center", ncol=4, frameon=False)
@@ -232,14 +238,15 @@ def figure_13(df: pd.DataFrame, out_dir: Path, ref: dict | None = None,
                     _band(ax, t, col, color, ALGO_LABELS[algo])
             for (policy, score), style in zip((ref or {}).items(), ((0, (2, 2)), (0, (6, 3)))):
                 ax.axhline(score, color="0.35", ls=style, lw=1.2, label=policy)
-            _crosscheck(ax, others, "biped", col=col, legend=True)
+            _crosscheck(ax, others, "biped", int(table.episode.max()), col=col, legend=True)
             ax.set_title(title)
             ax.set_xlabel("Episode")
         axes[0].set_ylabel("Score (5 runs: mean, min–max)")
-        axes[1].legend(frameon=False)
+        handles, labels = axes[1].get_legend_handles_labels()
+        fig.legend(handles, labels, loc="lower center", ncol=4, frameon=False)  # off the curves
         if name != "figure-13":
             fig.suptitle("Extension beyond the paper: SAC beside the paper's DDPG and MB-MPC")
-        fig.tight_layout()
+        fig.tight_layout(rect=(0, 0.02 + 0.06 * ((len(labels) + 3) // 4), 1, 1))
         table = table.assign(**{f"reference_{k.replace(' ', '_').replace('-', '_')}": v
                                 for k, v in (ref or {}).items()})
         return _save(fig, table, Path(out_dir), name)
