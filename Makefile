@@ -99,6 +99,9 @@ video: $(VIDEO_STAMP)
 # ENGINE=mujoco; TRANSFER_AGENTS="DIR ..." chooses others) evaluated on every engine under the
 # perturbations a real robot brings. Needs the `mujoco` extra, installed here on first use.
 # SCALE=smoke: the 4 smoke impacts per cell (CI); paper: the 112 of the fall-probability sweep.
+# Finished cells are kept in transfer.csv: run it again to go on after an interruption.
+# TRANSFER_ARGS passes options, e.g. --report-only (the report from the cells on disk), --fresh.
+TRANSFER_ARGS ?=
 TRANSFER_OUT := $(if $(filter smoke,$(SCALE)),results/smoke,results)
 TRANSFER_MUJOCO := $(if $(filter smoke,$(SCALE)),results/engine-mujoco/smoke,results/engine-mujoco)
 TRANSFER_AGENTS ?= $(wildcard $(TRANSFER_OUT)/runs/biped/*/seed* $(TRANSFER_MUJOCO)/runs/biped/*/seed*)
@@ -108,4 +111,4 @@ $(MUJOCO_STAMP): $(STAMP)
 	touch $@
 .PHONY: transfer
 transfer: $(MUJOCO_STAMP)
-	$(PY) -m reproduction.transfer --scale '$(SCALE)' --out $(TRANSFER_OUT) $(if $(TRANSFER_AGENTS),--agent $(TRANSFER_AGENTS))
+	$(PY) -m reproduction.transfer --scale '$(SCALE)' --out $(TRANSFER_OUT) $(if $(TRANSFER_AGENTS),--agent $(TRANSFER_AGENTS)) $(TRANSFER_ARGS)

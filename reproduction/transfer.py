@@ -20,12 +20,19 @@ perturbation, on the same impacts (``--scale smoke``: the 4 of the fall-probabil
 Output ``<out>/transfer.md`` (fall probability with its 95 % Wilson interval per (strategy,
 trained on, evaluated on, perturbation), and the headline: which strategy degrades least from
 its own nominal), ``<out>/transfer.csv`` (every episode) and ``<out>/transfer.png`` (heatmap).
+
+A cell is one checkpoint or controller on one engine under one perturbation, over every impact.
+Each cell's rows are appended to ``transfer.csv`` as soon as it is finished, so an interrupted
+matrix loses at most the cell in progress: the same command again reuses every finished cell
+(one row per impact of this sweep) and evaluates the rest; ``--report-only`` writes the report
+from the cells on disk, listing those still missing; ``--fresh`` starts over.
 """
 from __future__ import annotations
 
 import argparse
 import csv
 import json
+import os
 import sys
 import time
 from dataclasses import dataclass
@@ -85,41 +92,116 @@ def _policy(s: Strategy, env: BipedEnv) -> Policy | None:
     return load_agent_policy(meta["algorithm"], s.source, env)
 
 
+FIELDS = ["strategy", "trained_on", "checkpoint", "evaluated_on", "perturbation", "ball_mass",
+          "release_angle_deg", "fallen", "steps", "cell_wall_s"]
+CellKey = tuple[str, str, str, str, str]  # strategy, trained on, checkpoint, evaluated on, perturbation
+
+
+def cell_key(s: Strategy, engine: str, perturbation: str) -> CellKey:
+    return (s.name, s.trained_on, s.source, engine, perturbation)
+
+
+def _row_key(r: dict) -> CellKey:
+    return (r["strategy"], r["trained_on"], r["checkpoint"], r["evaluated_on"], r["perturbation"])
+
+
+def load_cells(path: Path, impacts: list[tuple[float, float]]) -> tuple[list[dict], set[CellKey]]:
+    """The rows of the cells an earlier (perhaps interrupted) run finished: a cell counts when it
+    holds exactly one row per impact of this sweep; anything else in the file is dropped."""
+    if not path.exists():
+        return [], set()
+    with open(path, newline="") as f:
+        rows = [dict(r, ball_mass=float(r["ball_mass"]),
+                     release_angle_deg=float(r["release_angle_deg"]), fallen=int(r["fallen"]),
+                     steps=int(r["steps"]), cell_wall_s=float(r.get("cell_wall_s") or 0.0))
+                for r in csv.DictReader(f)]
+    by_cell: dict[CellKey, list[dict]] = {}
+    for r in rows:
+        by_cell.setdefault(_row_key(r), []).append(r)
+    wanted = sorted((float(m), float(a)) for m, a in impacts)
+    kept, done = [], set()
+    for key, cell in by_cell.items():
+        if sorted((r["ball_mass"], r["release_angle_deg"]) for r in cell) == wanted:
+            kept += cell
+            done.add(key)
+    return kept, done
+
+
+def _write_rows(path: Path, rows: list[dict], append: bool) -> None:
+    new = not append or not path.exists()
+    with open(path, "a" if append else "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=FIELDS)
+        if new:
+            w.writeheader()
+        w.writerows(rows)
+        f.flush()
+        os.fsync(f.fileno())
+
+
 def _set_scene(env: BipedEnv, values: tuple[tuple[str, float], ...]) -> None:
     env.sim.stopSimulation()  # scene parameters are set while stopped
     for name, value in dict(NOMINAL_SCENE + values).items():
         env.sim.callScriptFunction("setParameter@Robot", env.sim.scripttype_childscript, name, value)
 
 
+def _seed_of(s: Strategy) -> int:
+    meta = Path(s.source) / "run.json"
+    return int(json.loads(meta.read_text()).get("seed", 0)) if meta.exists() else 0
+
+
+def evaluation_order(strategies: list[Strategy]) -> list[Strategy]:
+    """Controllers first, then the agents seed by seed (seed 1 of every algorithm before seed 2
+    of any): an interrupted matrix has whole rows for the cheap strategies and one seed of each
+    algorithm before more seeds of one."""
+    ctrl = [s for s in strategies if s.trained_on == "–"]
+    agents = sorted((s for s in strategies if s.trained_on != "–"),
+                    key=lambda s: (_seed_of(s), s.name, s.trained_on, s.source))
+    return ctrl + agents
+
+
 def evaluate(engines: list[str], perturbations: list[Perturbation], strategies: list[Strategy],
-             impacts: list[tuple[float, float]], progress=print) -> list[dict]:
+             impacts: list[tuple[float, float]], progress=print, done: set[CellKey] = frozenset(),
+             on_cell=None) -> list[dict]:
+    """Every cell not in ``done``, a strategy's whole row (every engine and perturbation) before
+    the next strategy's (``evaluation_order``); ``on_cell(rows)`` gets each cell as it finishes."""
     rows = []
-    for engine in engines:
-        base = BipedEnv(engine=engine)
-        try:
-            policies = {s: _policy(s, base) for s in strategies}
-            for pert in perturbations:
-                _set_scene(base, pert.scene)
-                env = base
-                if pert.zmp_noise_m:
-                    env = ZmpNoise(env, pert.zmp_noise_m)
-                if pert.delay_steps:
-                    env = ControlDelay(env, pert.delay_steps)
-                for s, policy in policies.items():
-                    if policy is None:
-                        continue
+    for s in evaluation_order(strategies):
+        for engine in engines:
+            todo = [p for p in perturbations if cell_key(s, engine, p.name) not in done]
+            if not todo:
+                continue
+            base = BipedEnv(engine=engine)
+            try:
+                policy = _policy(s, base)
+                if policy is None:
+                    progress(f"transfer: {s.name} ({s.source}) cannot act on {engine}: skipped")
+                    continue
+                for pert in todo:
+                    _set_scene(base, pert.scene)
+                    env = base
+                    if pert.zmp_noise_m:
+                        env = ZmpNoise(env, pert.zmp_noise_m)
+                    if pert.delay_steps:
+                        env = ControlDelay(env, pert.delay_steps)
+                    t0, cell = time.monotonic(), []
                     for k, (mass, angle) in enumerate(impacts):
                         ep = run_episode(env, policy, seed=k,
                                          options={"ball_mass": mass, "release_angle_deg": angle})
-                        rows.append({"strategy": s.name, "trained_on": s.trained_on,
+                        cell.append({"strategy": s.name, "trained_on": s.trained_on,
                                      "checkpoint": s.source,
                                      "evaluated_on": engine, "perturbation": pert.name,
                                      "ball_mass": mass, "release_angle_deg": angle,
                                      "fallen": int(ep.terminated), "steps": ep.steps})
-                progress(f"transfer: {engine} {pert.name} done")
-            _set_scene(base, ())
-        finally:
-            base.close()
+                    wall = time.monotonic() - t0
+                    for r in cell:
+                        r["cell_wall_s"] = round(wall, 2)
+                    rows += cell
+                    if on_cell is not None:
+                        on_cell(cell)
+                    progress(f"transfer: {s.name} ({s.source}) on {engine} / {pert.name}: "
+                             f"{sum(r['fallen'] for r in cell)}/{len(cell)} falls ({wall:.0f} s)")
+            finally:
+                base.close()
     return rows
 
 
@@ -148,12 +230,12 @@ def _columns(table: dict, engines: list[str], perturbations: list[Perturbation])
 
 
 def write_report(rows: list[dict], out: Path, engines: list[str],
-                 perturbations: list[Perturbation], scale: str, wall_s: float) -> Path:
+                 perturbations: list[Perturbation], scale: str,
+                 missing: list[CellKey] = ()) -> Path:
+    """``transfer.md`` and ``transfer.png`` from the rows (``transfer.csv`` is written as the
+    cells finish); the time stated is the evaluation time of the cells, summed."""
     out.mkdir(parents=True, exist_ok=True)
-    with open(out / "transfer.csv", "w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=list(rows[0]) if rows else ["strategy"])
-        w.writeheader()
-        w.writerows(rows)
+    wall_s = sum({_row_key(r): float(r.get("cell_wall_s") or 0.0) for r in rows}.values())
     table = cells(rows)
     keys = sorted({(s, t) for s, t, _, _ in table}, key=lambda k: (k[1] != "–", k))
     cols = _columns(table, engines, perturbations)
@@ -161,7 +243,12 @@ def write_report(rows: list[dict], out: Path, engines: list[str],
     lines = [f"# Transfer matrix ({scale})", "",
              f"Fall probability (95 % Wilson interval) over {n_impacts} impacts per cell; rows: "
              "strategy (trained on), columns: evaluated on / perturbation. "
-             f"Measured in {wall_s:.0f} s.", ""]
+             f"{len({_row_key(r) for r in rows})} cells (one checkpoint or controller on one "
+             f"engine under one perturbation), evaluated in {wall_s:.0f} s.", ""]
+    if missing:
+        lines += [f"**Incomplete**: {len(missing)} cells not evaluated yet (the same command "
+                  "evaluates them, reusing the rest):", ""]
+        lines += [f"- {s} ({t}) `{c}` on {e} / {p}" for s, t, c, e, p in missing] + [""]
     if scale == "smoke":
         lines += ["**SCALE=smoke**: 4 impacts per cell only exercise the path; the numbers say "
                   "nothing. Use SCALE=paper.", ""]
@@ -241,16 +328,39 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--engines", default="pybullet,mujoco")
     p.add_argument("--perturbations", default=",".join(x.name for x in PERTURBATIONS))
     p.add_argument("--strategies", default=",".join(CLASSICAL))
+    p.add_argument("--report-only", action="store_true",
+                   help="evaluate nothing: the report from the cells in OUT/transfer.csv")
+    p.add_argument("--fresh", action="store_true",
+                   help="start over instead of reusing the finished cells of OUT/transfer.csv")
     args = p.parse_args(argv)
     known = {x.name: x for x in PERTURBATIONS}
+    unknown = [n for n in args.perturbations.split(",") if n and n not in known]
+    if unknown:
+        print(f"transfer: unknown perturbation(s) {', '.join(unknown)}; known: "
+              f"{', '.join(known)}", file=sys.stderr)
+        return 2
     perts = [known[n] for n in args.perturbations.split(",") if n]
     engines = [e for e in args.engines.split(",") if e]
     strategies = strategies_from([s for s in args.strategies.split(",") if s], args.agent)
-    t0 = time.monotonic()
-    rows = evaluate(engines, perts, strategies, sweep(args.scale == "smoke"),
-                    progress=lambda m: print(m, flush=True))
-    path = write_report(rows, args.out, engines, perts, args.scale, time.monotonic() - t0)
-    print(path.read_text())
+    impacts = sweep(args.scale == "smoke")
+    args.out.mkdir(parents=True, exist_ok=True)
+    path = args.out / "transfer.csv"
+    rows, done = ([], set()) if args.fresh else load_cells(path, impacts)
+    if not args.report_only:
+        _write_rows(path, rows, append=False)  # only whole cells stay
+        if done:
+            print(f"transfer: reusing {len(done)} finished cells of {path}", flush=True)
+        rows += evaluate(engines, perts, strategies, impacts,
+                         progress=lambda m: print(m, flush=True), done=done,
+                         on_cell=lambda cell: _write_rows(path, cell, append=True))
+    if not rows:
+        print(f"transfer: no finished cell in {path}: nothing to report", file=sys.stderr)
+        return 1
+    have = {_row_key(r) for r in rows}
+    missing = [k for e in engines for pt in perts for s in strategies
+               if (k := cell_key(s, e, pt.name)) not in have]
+    report = write_report(rows, args.out, engines, perts, args.scale, missing)
+    print(report.read_text())
     return 0
 
 

@@ -430,4 +430,21 @@ def test_transfer_matrix_smoke(tmp_path):
     assert {(r["strategy"], r["trained_on"]) for r in rows} == {("locked", "–"), ("ddpg", "pybullet")}
     report = (out / "transfer.md").read_text()
     assert "| locked | – | " in report and "Degrades least" in report and "mujoco / delay" in report
+    assert "Incomplete" not in report
     assert (out / "transfer.png").stat().st_size > 0
+    # Interrupted in a cell: the finished cells are reused, the torn one is evaluated again.
+    with open(out / "transfer.csv", newline="") as f:
+        lines = f.read().splitlines(keepends=True)
+    (out / "transfer.csv").write_text("".join(lines[:-2]))  # the last cell lost 2 of its 4 rows
+    assert transfer.main(["--scale", "smoke", "--out", str(out), "--strategies", "locked",
+                          "--perturbations", "nominal,delay,mass-10", "--agent", str(agent),
+                          "--report-only"]) == 0
+    assert "**Incomplete**: 1 cells" in (out / "transfer.md").read_text()
+    assert transfer.main(["--scale", "smoke", "--out", str(out), "--strategies", "locked",
+                          "--perturbations", "nominal,delay,mass-10", "--agent", str(agent)]) == 0
+    with open(out / "transfer.csv", newline="") as f:
+        again = list(csv.DictReader(f))
+    assert len(again) == len(rows)
+    assert sorted(map(sorted, (r.items() for r in again[:-4]))) == \
+        sorted(map(sorted, (r.items() for r in rows[:-4])))  # reused as they were
+    assert "Incomplete" not in (out / "transfer.md").read_text()
