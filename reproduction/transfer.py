@@ -149,13 +149,16 @@ def _seed_of(s: Strategy) -> int:
     return int(json.loads(meta.read_text()).get("seed", 0)) if meta.exists() else 0
 
 
+PLANNERS = ("mbmpc",)  # agents that plan at every step: ≈ 15 min a cell here, an actor's ≈ 1
+
+
 def evaluation_order(strategies: list[Strategy]) -> list[Strategy]:
     """Controllers first, then the agents seed by seed (seed 1 of every algorithm before seed 2
-    of any): an interrupted matrix has whole rows for the cheap strategies and one seed of each
-    algorithm before more seeds of one."""
+    of any; within a seed the planners last): an interrupted matrix has whole rows for the cheap
+    strategies and one seed of each algorithm before more seeds of one."""
     ctrl = [s for s in strategies if s.trained_on == "–"]
     agents = sorted((s for s in strategies if s.trained_on != "–"),
-                    key=lambda s: (_seed_of(s), s.name, s.trained_on, s.source))
+                    key=lambda s: (_seed_of(s), s.name in PLANNERS, s.name, s.trained_on, s.source))
     return ctrl + agents
 
 
