@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import argparse
 import os
-import signal
 import sys
 import time
 from pathlib import Path
@@ -81,9 +80,7 @@ def parse(argv: list[str] | None = None) -> argparse.Namespace:
 
 
 def main(argv: list[str] | None = None) -> int:
-    # A shell starts background commands with SIGINT ignored, and Python keeps it so: then
-    # `kill -INT` (and the tests' interrupt) would not stop the pipeline cleanly. Take it back.
-    signal.signal(signal.SIGINT, signal.default_int_handler)
+    pipeline.take_back_sigint()
     args = parse(argv)
     group, wanted = TARGETS[args.target]
     root = runs.scale_root(args.scale, args.root, args.engine)

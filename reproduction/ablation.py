@@ -222,6 +222,7 @@ def report(study_name: str, table: pd.DataFrame, out: Path, header: list[str]) -
 
 
 def main(argv: list[str] | None = None) -> int:
+    pipeline.take_back_sigint()
     p = argparse.ArgumentParser(prog="python -m reproduction.ablation", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("study", choices=sorted(STUDIES))

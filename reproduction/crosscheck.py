@@ -56,6 +56,7 @@ from client import hparams
 from client import run_dir as rd
 from client.tasks import FAMILIES, TASKS
 from reproduction import runs
+from reproduction.pipeline import take_back_sigint
 from reproduction.stats import final_score, summarize
 
 try:
@@ -601,6 +602,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
 
 
 def main(argv: list[str] | None = None) -> int:
+    take_back_sigint()
     args = parse_args(argv)
     out = Path(args.out)
     job_list = jobs(args.scale, args.tasks, args.algos, args.configs, args.seeds, args.subset)

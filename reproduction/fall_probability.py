@@ -58,6 +58,8 @@ from client.rollout import Policy, agent_policy, run_episode
 from client.run_dir import load_agent
 from client.tasks import TASKS
 
+from .pipeline import take_back_sigint
+
 MASSES_KG = tuple(round(3.2 + 0.1 * i, 2) for i in range(16))
 ANGLES_DEG = tuple(5.0 * i for i in range(7))
 SMOKE_IMPACTS = ((3.0, 0.0), (3.0, 30.0), (4.7, 0.0), (4.7, 30.0))
@@ -513,6 +515,7 @@ def _plot(rows: list[dict], names: list[str], path: Path) -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
+    take_back_sigint()
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--smoke", action="store_true", help="4 impacts (CI)")
     ap.add_argument("--ddpg", metavar="DIR", nargs="+",

@@ -49,6 +49,7 @@ from client.envs import pendulum
 from client.hparams import load as load_hparams
 from client.rollout import Episode, agent_policy, episode_seed, run_episode
 from reproduction import runs
+from reproduction.pipeline import take_back_sigint
 
 FAMILY = "pendulum"                       # hyperparams/pendulum/<algo>.yaml
 ALGOS = ("pg", "ac_mc", "ac_td", "ppo", "ddpg", "sac", "mbmpc")
@@ -442,6 +443,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
 
 
 def main(argv: list[str] | None = None) -> int:
+    take_back_sigint()
     args = parse_args(argv)
     out = Path(args.out)
     seeds = args.seeds or list(SMOKE_SEEDS if args.scale == "smoke" else SEEDS)

@@ -202,6 +202,13 @@ def run_roots(batches: list[tuple[Path, list[RunSpec]]], **options) -> int:
     return 0
 
 
+def take_back_sigint() -> None:
+    """A shell starts background commands with SIGINT ignored, and Python keeps it so: then
+    `kill -INT` (and the tests' interrupt) would not stop a long command cleanly. Every
+    command-line entry point of `reproduction` takes it back first."""
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+
+
 @contextlib.contextmanager
 def signals_held():
     """Hold SIGINT and SIGTERM until the block is done, then raise KeyboardInterrupt.

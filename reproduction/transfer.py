@@ -45,6 +45,7 @@ from client.envs.perturb import ControlDelay, ZmpNoise
 from client.rollout import Policy, run_episode
 
 from .fall_probability import controller, load_agent_policy, sweep, wilson_interval
+from .pipeline import take_back_sigint
 
 CLASSICAL = ("locked", "model_zmp", "zmp_feedback")
 ZMP_NOISE_M = 0.003  # "a few mm" (issue 13): a six-axis sensor's error seen on the ZMP
@@ -323,6 +324,7 @@ def _heatmap(table: dict, keys: list, cols: list, path: Path) -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
+    take_back_sigint()
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--scale", default="smoke", choices=["smoke", "paper"])
     p.add_argument("--out", type=Path, default=Path("results"))
@@ -353,9 +355,14 @@ def main(argv: list[str] | None = None) -> int:
         _write_rows(path, rows, append=False)  # only whole cells stay
         if done:
             print(f"transfer: reusing {len(done)} finished cells of {path}", flush=True)
-        rows += evaluate(engines, perts, strategies, impacts,
-                         progress=lambda m: print(m, flush=True), done=done,
-                         on_cell=lambda cell: _write_rows(path, cell, append=True))
+        try:
+            rows += evaluate(engines, perts, strategies, impacts,
+                             progress=lambda m: print(m, flush=True), done=done,
+                             on_cell=lambda cell: _write_rows(path, cell, append=True))
+        except KeyboardInterrupt:
+            print(f"transfer: interrupted; the finished cells are in {path}: the same command "
+                  "goes on from there", file=sys.stderr)
+            return 130
     if not rows:
         print(f"transfer: no finished cell in {path}: nothing to report", file=sys.stderr)
         return 1

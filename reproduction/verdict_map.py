@@ -463,6 +463,7 @@ def report(table: pd.DataFrame, learn: pd.DataFrame, configs: list[Configuration
 
 # ----------------------------------------------------------------------------- command
 def main(argv: list[str] | None = None) -> int:
+    pipeline.take_back_sigint()
     p = argparse.ArgumentParser(prog="python -m reproduction.verdict_map", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--scale", default="paper", choices=["paper", "smoke"])
