@@ -76,13 +76,15 @@ class Strategy:
     name: str  # "model_zmp", "ddpg", ...: the seeds of one algorithm and engine are pooled
     trained_on: str  # engine of its training, "–" for a controller
     source: str  # controller name or run directory
+    seed: int = 0  # the agent's training seed (run.json); 0 for a controller
 
 
 def strategies_from(names: list[str], agent_dirs: list[str]) -> list[Strategy]:
     out = [Strategy(n, "–", n) for n in names]
     for d in agent_dirs:
         meta = json.loads((Path(d) / "run.json").read_text())
-        out.append(Strategy(meta["algorithm"], meta.get("engine") or "?", d))
+        out.append(Strategy(meta["algorithm"], meta.get("engine") or "?", d,
+                            int(meta.get("seed", 0))))
     return out
 
 
@@ -145,11 +147,6 @@ def _set_scene(env: BipedEnv, values: tuple[tuple[str, float], ...]) -> None:
         env.sim.callScriptFunction("setParameter@Robot", env.sim.scripttype_childscript, name, value)
 
 
-def _seed_of(s: Strategy) -> int:
-    meta = Path(s.source) / "run.json"
-    return int(json.loads(meta.read_text()).get("seed", 0)) if meta.exists() else 0
-
-
 PLANNERS = ("mbmpc",)  # agents that plan at every step: ≈ 15 min a cell here, an actor's ≈ 1
 
 
@@ -159,7 +156,7 @@ def evaluation_order(strategies: list[Strategy]) -> list[Strategy]:
     strategies and one seed of each algorithm before more seeds of one."""
     ctrl = [s for s in strategies if s.trained_on == "–"]
     agents = sorted((s for s in strategies if s.trained_on != "–"),
-                    key=lambda s: (_seed_of(s), s.name in PLANNERS, s.name, s.trained_on, s.source))
+                    key=lambda s: (s.seed, s.name in PLANNERS, s.name, s.trained_on, s.source))
     return ctrl + agents
 
 

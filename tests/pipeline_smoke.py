@@ -53,11 +53,12 @@ def _digest(root: Path, spec: runs.RunSpec) -> str:
                            / "episodes.csv").read_bytes()).hexdigest()
 
 
-def _stop(proc: subprocess.Popen) -> None:
+def _stop(proc: subprocess.Popen, timeout: float = 20) -> None:
+    """SIGINT (a clean stop), then SIGKILL if it has not stopped within ``timeout`` s."""
     if proc.poll() is None:
         proc.send_signal(signal.SIGINT)
         try:
-            proc.wait(timeout=20)
+            proc.wait(timeout=timeout)
         except subprocess.TimeoutExpired:
             proc.kill()
             proc.wait()

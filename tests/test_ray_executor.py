@@ -33,6 +33,8 @@ import pytest
 from client import run_dir as rd
 from reproduction import executors, pipeline, runs
 
+from pipeline_smoke import _stop
+
 # A one-machine Ray keeps to 127.0.0.1 (by default Ray swaps loopback for the outward address);
 # read when ray is first imported, hence before the import.
 os.environ.setdefault("RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER", "0")
@@ -323,13 +325,7 @@ def test_a_lost_node_loses_no_run_and_no_episode(cluster, tmp_path, mark):
         killed_at = time.monotonic() - t0
         assert driver.wait(timeout=240) == 0, log.read_text()[-3000:]
     finally:
-        if driver.poll() is None:
-            driver.send_signal(signal.SIGINT)
-            try:
-                driver.wait(timeout=30)
-            except subprocess.TimeoutExpired:
-                driver.kill()
-                driver.wait()
+        _stop(driver, timeout=30)
     out = log.read_text()
     report = json.loads(out.split("REPORT ", 1)[1].splitlines()[0])
     assert sorted(report["ran"]) == sorted(s.name for s in LOSS_SPECS), out
