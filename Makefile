@@ -100,6 +100,8 @@ video: $(VIDEO_STAMP)
 # perturbations a real robot brings. Needs the `mujoco` extra, installed here on first use.
 # SCALE=smoke: the 4 smoke impacts per cell (CI); paper: the 112 of the fall-probability sweep.
 # Finished cells are kept in transfer.csv: run it again to go on after an interruption.
+# JOBS=N: N cells at a time (a worker and an embedded server each); EXECUTOR=ray: one Ray task a
+# cell. At paper scale MB-MPC's cells take every 4th impact (28; --planner-stride K changes it).
 # TRANSFER_ARGS passes options, e.g. --report-only (the report from the cells on disk), --fresh.
 TRANSFER_ARGS ?=
 TRANSFER_OUT := $(if $(filter smoke,$(SCALE)),results/smoke,results)
@@ -111,4 +113,4 @@ $(MUJOCO_STAMP): $(STAMP)
 	touch $@
 .PHONY: transfer
 transfer: $(MUJOCO_STAMP)
-	$(PY) -m reproduction.transfer --scale '$(SCALE)' --out $(TRANSFER_OUT) $(if $(TRANSFER_AGENTS),--agent $(TRANSFER_AGENTS)) $(TRANSFER_ARGS)
+	$(PY) -m reproduction.transfer --scale '$(SCALE)' --out $(TRANSFER_OUT) $(if $(TRANSFER_AGENTS),--agent $(TRANSFER_AGENTS)) $(if $(JOBS),--jobs $(JOBS)) $(if $(EXECUTOR),--executor $(EXECUTOR)) $(TRANSFER_ARGS)

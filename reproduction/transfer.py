@@ -48,6 +48,7 @@ from .fall_probability import controller, load_agent_policy, sweep, wilson_inter
 from .pipeline import take_back_sigint
 
 CLASSICAL = ("locked", "model_zmp", "zmp_feedback")
+PLANNERS = ("mbmpc",)  # agents that plan at every step: ≈ 15 min a cell here, an actor's ≈ 1 (112 impacts)
 ZMP_NOISE_M = 0.003  # "a few mm" (issue 13): a six-axis sensor's error seen on the ZMP
 
 
@@ -58,6 +59,10 @@ class Perturbation:
     zmp_noise_m: float = 0.0
     delay_steps: int = 0
 
+
+# MB-MPC's cells at paper scale: every 4th impact (28 of 112; each of the 16 masses and 7 release
+# angles at least once), ≈ 4 min a cell instead of ≈ 15: its interval is twice as wide, and says so.
+PAPER_PLANNER_STRIDE = 4
 
 PERTURBATIONS = (
     Perturbation("nominal"),
@@ -88,11 +93,13 @@ def strategies_from(names: list[str], agent_dirs: list[str]) -> list[Strategy]:
     return out
 
 
-def _policy(s: Strategy, env: BipedEnv) -> Policy | None:
+def _policy(s: Strategy, env: BipedEnv, directory: str | None = None) -> Policy | None:
+    """The controller, or the agent of the run directory (``directory``, default ``s.source``)."""
     if s.trained_on == "–":
         return controller(s.source, float(env.params["waist_max_velocity"]))
-    meta = json.loads((Path(s.source) / "run.json").read_text())
-    return load_agent_policy(meta["algorithm"], s.source, env)
+    directory = directory or s.source
+    meta = json.loads((Path(directory) / "run.json").read_text())
+    return load_agent_policy(meta["algorithm"], directory, env)
 
 
 FIELDS = ["strategy", "trained_on", "checkpoint", "evaluated_on", "perturbation", "ball_mass",
@@ -108,9 +115,11 @@ def _row_key(r: dict) -> CellKey:
     return (r["strategy"], r["trained_on"], r["checkpoint"], r["evaluated_on"], r["perturbation"])
 
 
-def load_cells(path: Path, impacts: list[tuple[float, float]]) -> tuple[list[dict], set[CellKey]]:
+def load_cells(path: Path, impacts: list[tuple[float, float]],
+               planner_stride: int = 1) -> tuple[list[dict], set[CellKey]]:
     """The rows of the cells an earlier (perhaps interrupted) run finished: a cell counts when it
-    holds exactly one row per impact of this sweep; anything else in the file is dropped."""
+    holds exactly one row per impact of its strategy in this sweep (``impacts_for``); anything
+    else in the file is dropped."""
     if not path.exists():
         return [], set()
     with open(path, newline="") as f:
@@ -121,10 +130,11 @@ def load_cells(path: Path, impacts: list[tuple[float, float]]) -> tuple[list[dic
     by_cell: dict[CellKey, list[dict]] = {}
     for r in rows:
         by_cell.setdefault(_row_key(r), []).append(r)
-    wanted = sorted((float(m), float(a)) for m, a in impacts)
     kept, done = [], set()
     for key, cell in by_cell.items():
-        if sorted((r["ball_mass"], r["release_angle_deg"]) for r in cell) == wanted:
+        mine = impacts[::planner_stride] if key[0] in PLANNERS else impacts
+        if sorted((r["ball_mass"], r["release_angle_deg"]) for r in cell) == \
+                sorted((float(m), float(a)) for m, a in mine):
             kept += cell
             done.add(key)
     return kept, done
@@ -147,8 +157,6 @@ def _set_scene(env: BipedEnv, values: tuple[tuple[str, float], ...]) -> None:
         env.sim.callScriptFunction("setParameter@Robot", env.sim.scripttype_childscript, name, value)
 
 
-PLANNERS = ("mbmpc",)  # agents that plan at every step: ≈ 15 min a cell here, an actor's ≈ 1
-
 
 def evaluation_order(strategies: list[Strategy]) -> list[Strategy]:
     """Controllers first, then the agents seed by seed (seed 1 of every algorithm before seed 2
@@ -160,49 +168,125 @@ def evaluation_order(strategies: list[Strategy]) -> list[Strategy]:
     return ctrl + agents
 
 
+def impacts_for(s: Strategy, impacts: list[tuple[float, float]],
+                planner_stride: int = 1) -> list[tuple[float, float]]:
+    """The impacts of ``s``'s cells: every impact, or for a planner (``PLANNERS``: ≈ 15 min a
+    cell on 112 impacts) every ``planner_stride``-th of the mass-major sweep (stride 4: 28 impacts, every mass
+    and every release angle among them; its interval is wider, and says so)."""
+    return impacts[::planner_stride] if s.name in PLANNERS else impacts
+
+
+def evaluate_cell(s: Strategy, engine: str, pert: Perturbation,
+                  impacts: list[tuple[float, float]], run: bytes | None = None) -> list[dict] | None:
+    """One cell: ``s`` on ``engine`` under ``pert``, every impact, on an env with its own
+    embedded server; None (and a message) if the agent cannot act there. The unit of work of
+    ``--jobs`` and of ``--executor ray`` (``run``: the agent's run directory as shipped by
+    ``ray_executor.pack_run``, unpacked here; the rows still name ``s.source``)."""
+    import shutil
+    import tempfile
+
+    where = None
+    base = BipedEnv(engine=engine)
+    try:
+        if run is not None:
+            from .ray_executor import unpack_run
+            where = Path(tempfile.mkdtemp(prefix="drl-transfer-"))
+            unpack_run(run, where)
+        policy = _policy(s, base, str(where) if where else s.source)
+        if policy is None:
+            print(f"transfer: {s.name} ({s.source}) cannot act on {engine}: skipped", file=sys.stderr)
+            return None
+        _set_scene(base, pert.scene)
+        env = base
+        if pert.zmp_noise_m:
+            env = ZmpNoise(env, pert.zmp_noise_m)
+        if pert.delay_steps:
+            env = ControlDelay(env, pert.delay_steps)
+        t0, cell = time.monotonic(), []
+        for k, (mass, angle) in enumerate(impacts):
+            ep = run_episode(env, policy, seed=k,
+                             options={"ball_mass": mass, "release_angle_deg": angle})
+            cell.append({"strategy": s.name, "trained_on": s.trained_on, "checkpoint": s.source,
+                         "evaluated_on": engine, "perturbation": pert.name,
+                         "ball_mass": mass, "release_angle_deg": angle,
+                         "fallen": int(ep.terminated), "steps": ep.steps})
+        wall = round(time.monotonic() - t0, 2)
+        return [dict(r, cell_wall_s=wall) for r in cell]
+    finally:
+        base.close()
+        if where is not None:
+            shutil.rmtree(where, ignore_errors=True)
+
+
+def _cell_task(args: tuple) -> tuple[tuple, list[dict] | None]:
+    return args[:3], evaluate_cell(*args)
+
+
+def _quiet_worker() -> None:
+    import signal
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent stops the workers (terminate)
+
+
+def _map_local(tasks: list[tuple], jobs: int):
+    """``_cell_task`` of every task, ``jobs`` worker processes at a time (spawned: TensorFlow
+    does not survive a fork), results as they finish; on Ctrl-C the workers are terminated
+    (their embedded servers exit with them, ``--exit-with-parent``)."""
+    if jobs <= 1:
+        yield from map(_cell_task, tasks)
+        return
+    import multiprocessing
+
+    pool = multiprocessing.get_context("spawn").Pool(jobs, initializer=_quiet_worker,
+                                                     maxtasksperchild=None)
+    try:
+        yield from pool.imap_unordered(_cell_task, tasks, chunksize=1)
+        pool.close()
+    finally:
+        pool.terminate()
+        pool.join()
+
+
+def _map_ray(tasks: list[tuple], jobs: int | None, on_result) -> None:
+    """Every task one Ray task (RAY_ADDRESS, else a local instance), the agents' run
+    directories shipped with them; ``on_result(task[:3], rows)`` as each finishes."""
+    from . import executors
+    from .ray_executor import pack_run
+
+    ex = executors.make("ray", jobs=jobs)
+    calls = [(s, e, p, imp, None if s.trained_on == "–" else pack_run(Path(s.source)))
+             for s, e, p, imp in tasks]
+    ex.map(evaluate_cell, calls, lambda i, rows: on_result(tasks[i][:3], rows))
+
+
 def evaluate(engines: list[str], perturbations: list[Perturbation], strategies: list[Strategy],
              impacts: list[tuple[float, float]], progress=print, done: set[CellKey] = frozenset(),
-             on_cell=None) -> list[dict]:
-    """Every cell not in ``done``, a strategy's whole row (every engine and perturbation) before
-    the next strategy's (``evaluation_order``); ``on_cell(rows)`` gets each cell as it finishes."""
-    rows = []
-    for s in evaluation_order(strategies):
-        for engine in engines:
-            todo = [p for p in perturbations if cell_key(s, engine, p.name) not in done]
-            if not todo:
-                continue
-            base = BipedEnv(engine=engine)
-            try:
-                policy = _policy(s, base)
-                if policy is None:
-                    progress(f"transfer: {s.name} ({s.source}) cannot act on {engine}: skipped")
-                    continue
-                for pert in todo:
-                    _set_scene(base, pert.scene)
-                    env = base
-                    if pert.zmp_noise_m:
-                        env = ZmpNoise(env, pert.zmp_noise_m)
-                    if pert.delay_steps:
-                        env = ControlDelay(env, pert.delay_steps)
-                    t0, cell = time.monotonic(), []
-                    for k, (mass, angle) in enumerate(impacts):
-                        ep = run_episode(env, policy, seed=k,
-                                         options={"ball_mass": mass, "release_angle_deg": angle})
-                        cell.append({"strategy": s.name, "trained_on": s.trained_on,
-                                     "checkpoint": s.source,
-                                     "evaluated_on": engine, "perturbation": pert.name,
-                                     "ball_mass": mass, "release_angle_deg": angle,
-                                     "fallen": int(ep.terminated), "steps": ep.steps})
-                    wall = time.monotonic() - t0
-                    for r in cell:
-                        r["cell_wall_s"] = round(wall, 2)
-                    rows += cell
-                    if on_cell is not None:
-                        on_cell(cell)
-                    progress(f"transfer: {s.name} ({s.source}) on {engine} / {pert.name}: "
-                             f"{sum(r['fallen'] for r in cell)}/{len(cell)} falls ({wall:.0f} s)")
-            finally:
-                base.close()
+             on_cell=None, jobs: int = 1, executor: str = "local",
+             planner_stride: int = 1) -> list[dict]:
+    """Every cell not in ``done``, in ``evaluation_order`` (a strategy's whole row, every engine
+    and perturbation, before the next strategy's), ``jobs`` cells at a time (``executor``
+    ``local``: worker processes here; ``ray``: Ray tasks); ``on_cell(rows)`` gets each cell as
+    it finishes."""
+    tasks = [(s, e, p, impacts_for(s, impacts, planner_stride))
+             for s in evaluation_order(strategies) for e in engines for p in perturbations
+             if cell_key(s, e, p.name) not in done]
+    rows: list[dict] = []
+
+    def finish(key: tuple, cell: list[dict] | None) -> None:
+        s, engine, pert = key
+        if cell is None:
+            return
+        rows.extend(cell)
+        if on_cell is not None:
+            on_cell(cell)
+        progress(f"transfer: {s.name} ({s.source}) on {engine} / {pert.name}: "
+                 f"{sum(r['fallen'] for r in cell)}/{len(cell)} falls "
+                 f"({cell[0]['cell_wall_s']:.0f} s)")
+
+    if executor == "ray":
+        _map_ray(tasks, jobs, finish)
+    else:
+        for key, cell in _map_local(tasks, jobs):
+            finish(key, cell)
     return rows
 
 
@@ -240,9 +324,15 @@ def write_report(rows: list[dict], out: Path, engines: list[str],
     table = cells(rows)
     keys = sorted({(s, t) for s, t, _, _ in table}, key=lambda k: (k[1] != "–", k))
     cols = _columns(table, engines, perturbations)
-    n_impacts = len({(r["ball_mass"], r["release_angle_deg"]) for r in rows})
+    sizes: dict[str, set[int]] = {}
+    for (s, _, _, _), (_, n) in table.items():
+        sizes.setdefault(s, set()).add(n)
+    common = max((n for ns in sizes.values() for n in ns), default=0)
+    fewer = [f"{s} {'/'.join(map(str, sorted(ns)))}" for s, ns in sizes.items() if ns != {common}]
+    per_cell = f"{common} impacts per cell" + (f" ({', '.join(fewer)}: a planner takes every "
+                                                "K-th impact, `--planner-stride`)" if fewer else "")
     lines = [f"# Transfer matrix ({scale})", "",
-             f"Fall probability (95 % Wilson interval) over {n_impacts} impacts per cell; rows: "
+             f"Fall probability (95 % Wilson interval) over {per_cell}; rows: "
              "strategy (trained on), columns: evaluated on / perturbation. "
              f"{len({_row_key(r) for r in rows})} cells (one checkpoint or controller on one "
              f"engine under one perturbation), evaluated in {wall_s:.0f} s.", ""]
@@ -332,6 +422,16 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--strategies", default=",".join(CLASSICAL))
     p.add_argument("--report-only", action="store_true",
                    help="evaluate nothing: the report from the cells in OUT/transfer.csv")
+    p.add_argument("--jobs", type=int, default=int(os.environ.get("JOBS") or 1),
+                   help="cells evaluated at a time, each in its own worker and server (default "
+                   "JOBS, else 1)")
+    p.add_argument("--executor", default=os.environ.get("EXECUTOR") or "local",
+                   choices=["local", "ray"], help="ray: every cell one Ray task (RAY_ADDRESS, "
+                   "else a local Ray instance; pip install -e '.[ray]')")
+    p.add_argument("--planner-stride", type=int, default=None, metavar="K",
+                   help="a planner's cells (MB-MPC) take every K-th impact of the sweep (default: "
+                   f"{PAPER_PLANNER_STRIDE} at paper scale, where it costs ≈ 15 min a cell on all "
+                   "112; 1 at smoke)")
     p.add_argument("--fresh", action="store_true",
                    help="start over instead of reusing the finished cells of OUT/transfer.csv")
     args = p.parse_args(argv)
@@ -345,9 +445,13 @@ def main(argv: list[str] | None = None) -> int:
     engines = [e for e in args.engines.split(",") if e]
     strategies = strategies_from([s for s in args.strategies.split(",") if s], args.agent)
     impacts = sweep(args.scale == "smoke")
+    stride = args.planner_stride or (PAPER_PLANNER_STRIDE if args.scale == "paper" else 1)
+    if stride < 1 or args.jobs < 1:
+        print("transfer: --planner-stride and --jobs must be at least 1", file=sys.stderr)
+        return 2
     args.out.mkdir(parents=True, exist_ok=True)
     path = args.out / "transfer.csv"
-    rows, done = ([], set()) if args.fresh else load_cells(path, impacts)
+    rows, done = ([], set()) if args.fresh else load_cells(path, impacts, stride)
     if not args.report_only:
         _write_rows(path, rows, append=False)  # only whole cells stay
         if done:
@@ -355,7 +459,8 @@ def main(argv: list[str] | None = None) -> int:
         try:
             rows += evaluate(engines, perts, strategies, impacts,
                              progress=lambda m: print(m, flush=True), done=done,
-                             on_cell=lambda cell: _write_rows(path, cell, append=True))
+                             on_cell=lambda cell: _write_rows(path, cell, append=True),
+                             jobs=args.jobs, executor=args.executor, planner_stride=stride)
         except KeyboardInterrupt:
             print(f"transfer: interrupted; the finished cells are in {path}: the same command "
                   "goes on from there", file=sys.stderr)

@@ -423,7 +423,8 @@ def test_transfer_matrix_smoke(tmp_path):
                        "--max-episode-steps", "5", "--out", str(agent), "--no-progress"]) == 0
     out = tmp_path / "t"
     assert transfer.main(["--scale", "smoke", "--out", str(out), "--strategies", "locked",
-                          "--perturbations", "nominal,delay,mass-10", "--agent", str(agent)]) == 0
+                          "--perturbations", "nominal,delay,mass-10", "--agent", str(agent),
+                          "--jobs", "2"]) == 0  # two worker processes, a server each
     with open(out / "transfer.csv", newline="") as f:
         rows = list(csv.DictReader(f))
     assert len(rows) == 2 * 3 * 2 * 4  # engines × perturbations × strategies × impacts
@@ -448,3 +449,34 @@ def test_transfer_matrix_smoke(tmp_path):
     assert sorted(map(sorted, (r.items() for r in again[:-4]))) == \
         sorted(map(sorted, (r.items() for r in rows[:-4])))  # reused as they were
     assert "Incomplete" not in (out / "transfer.md").read_text()
+    # The torn cell, evaluated again in this process, gives what its worker gave.
+    outcome = [(r["ball_mass"], r["release_angle_deg"], r["fallen"], r["steps"]) for r in again[-4:]]
+    assert sorted(outcome) == sorted((r["ball_mass"], r["release_angle_deg"], r["fallen"],
+                                      r["steps"]) for r in rows[-4:])
+
+
+def test_transfer_planner_takes_every_kth_impact(tmp_path):
+    """A planner's cells hold every K-th impact (``--planner-stride``), and only such a cell
+    is reused: a planner cell of the whole sweep, or an actor's of the thinned one, is not."""
+    from reproduction import transfer
+    from reproduction.fall_probability import sweep
+
+    impacts = sweep()
+    mpc = transfer.Strategy("mbmpc", "pybullet", "runs/mbmpc/seed1", 1)
+    ddpg = transfer.Strategy("ddpg", "pybullet", "runs/ddpg/seed1", 1)
+    thin = transfer.impacts_for(mpc, impacts, 4)
+    assert len(thin) == 28 and {m for m, _ in thin} == {m for m, _ in impacts} and \
+        {a for _, a in thin} == {a for _, a in impacts}
+    assert transfer.impacts_for(ddpg, impacts, 4) == impacts
+
+    def cell(s, imp, pert):
+        return [{"strategy": s.name, "trained_on": s.trained_on, "checkpoint": s.source,
+                 "evaluated_on": "pybullet", "perturbation": pert, "ball_mass": m,
+                 "release_angle_deg": a, "fallen": 0, "steps": 300, "cell_wall_s": 1.0}
+                for m, a in imp]
+    path = tmp_path / "transfer.csv"
+    transfer._write_rows(path, cell(mpc, thin, "nominal") + cell(mpc, impacts, "delay")
+                         + cell(ddpg, impacts, "nominal") + cell(ddpg, thin, "delay"), append=False)
+    _, done = transfer.load_cells(path, impacts, 4)
+    assert done == {transfer.cell_key(mpc, "pybullet", "nominal"),
+                    transfer.cell_key(ddpg, "pybullet", "nominal")}
