@@ -310,6 +310,39 @@ def degradation(table: dict, strategy: str, trained_on: str, home: str) -> float
     return max(mine) - nominal[0] / nominal[1]
 
 
+def engine_change(rows: list[dict], engines: list[str], n_boot: int = 10_000,
+                  seed: int = 0) -> list[tuple]:
+    """The change of simulator, nominal scene: for each strategy, its fall probability on its
+    home engine (training engine; the first for a controller) and on each other one, over the
+    same (checkpoint, impact) pairs, with the paired difference's 95 % percentile bootstrap
+    interval over those pairs and how many pairs changed outcome. Rows (strategy, trained on,
+    home, other, p home, p other, Δ, lo, hi, changed, pairs)."""
+    rng = np.random.default_rng(seed)
+    out = []
+    nominal: dict[tuple[str, str], dict[str, dict[tuple, int]]] = {}
+    for r in rows:
+        if r["perturbation"] == "nominal":
+            pair = (r["checkpoint"], float(r["ball_mass"]), float(r["release_angle_deg"]))
+            nominal.setdefault((r["strategy"], r["trained_on"]), {}).setdefault(
+                r["evaluated_on"], {})[pair] = int(r["fallen"])
+    for (s, t), by_engine in sorted(nominal.items(), key=lambda kv: (kv[0][1] != "–", kv[0])):
+        home = t if t in engines else engines[0]
+        for other in (e for e in engines if e != home):
+            if home not in by_engine or other not in by_engine:
+                continue
+            pairs = sorted(set(by_engine[home]) & set(by_engine[other]))
+            if not pairs:
+                continue
+            a = np.array([by_engine[home][k] for k in pairs], float)
+            b = np.array([by_engine[other][k] for k in pairs], float)
+            d = b - a
+            boot = d[rng.integers(0, len(d), (n_boot, len(d)))].mean(1)
+            lo, hi = np.percentile(boot, [2.5, 97.5])
+            out.append((s, t, home, other, a.mean(), b.mean(), d.mean(), lo, hi,
+                        int(np.count_nonzero(d)), len(d)))
+    return out
+
+
 def _columns(table: dict, engines: list[str], perturbations: list[Perturbation]) -> list[tuple[str, str]]:
     return [(e, p.name) for e in engines for p in perturbations]
 
@@ -355,6 +388,17 @@ def write_report(rows: list[dict], out: Path, engines: list[str],
             lo, hi = wilson_interval(k, n)
             cellv.append(f"{k / n:.2f} [{lo:.2f}, {hi:.2f}]")
         lines.append(f"| {s} | {t} | " + " | ".join(cellv) + " |")
+    change = engine_change(rows, engines)
+    if change:
+        lines += ["", "## Change of simulator (nominal scene)", "",
+                  "Fall probability on the strategy's home engine (the one it was trained on; "
+                  f"{engines[0]} for a controller) and on the other, over the same checkpoints and "
+                  "impacts; Δ = other − home with a 95 % bootstrap interval over those pairs.", "",
+                  "| strategy | trained on | home | other | p home | p other | Δ [95 % CI] | "
+                  "outcome changed |", "|---|---|---|---|---|---|---|---|"]
+        for s, t, home, other, ph, po, d, lo, hi, k, n in change:
+            lines.append(f"| {s} | {t} | {home} | {other} | {ph:.2f} | {po:.2f} | "
+                         f"{d:+.2f} [{lo:+.2f}, {hi:+.2f}] | {k} / {n} |")
     lines += ["", "## Headline: degradation from each strategy's own nominal", "",
               "Worst fall probability over every engine and perturbation minus the nominal one "
               "on its home engine (the one it was trained on; pybullet for a controller).", "",
@@ -456,6 +500,7 @@ def main(argv: list[str] | None = None) -> int:
         _write_rows(path, rows, append=False)  # only whole cells stay
         if done:
             print(f"transfer: reusing {len(done)} finished cells of {path}", flush=True)
+        t0 = time.monotonic()
         try:
             rows += evaluate(engines, perts, strategies, impacts,
                              progress=lambda m: print(m, flush=True), done=done,
@@ -465,6 +510,8 @@ def main(argv: list[str] | None = None) -> int:
             print(f"transfer: interrupted; the finished cells are in {path}: the same command "
                   "goes on from there", file=sys.stderr)
             return 130
+        print(f"transfer: evaluated in {time.monotonic() - t0:.0f} s of wall time "
+              f"({args.jobs} at a time)", flush=True)
     if not rows:
         print(f"transfer: no finished cell in {path}: nothing to report", file=sys.stderr)
         return 1

@@ -408,6 +408,35 @@ def test_scene_perturbations_change_the_robot_and_are_reported(sim, server):
         _call(sim, "setParameter@Robot", "ball_mass", prm["ball_mass"])
 
 
+@pytest.mark.parametrize("engine", ["pybullet", "mujoco"])
+def test_nominal_robot_parameters_leave_the_scene_as_built(engine):
+    """Setting ``mass_scale`` and ``foot_friction`` to their defaults changes nothing: the same
+    impact gives the same trajectory, bit for bit, as on the scene as built. (pybullet once
+    dropped the friction given beside damping keywords: the scene as built had soles of 0.5,
+    not its 1.0, and the transfer matrix's nominal differed from every other run's.)"""
+    from client.envs.biped import BipedEnv
+    from client.rollout import run_episode
+    from reproduction.fall_probability import controller
+
+    def trajectory(set_nominal: bool) -> np.ndarray:
+        env = BipedEnv(engine=engine)
+        try:
+            if set_nominal:
+                env.sim.stopSimulation()
+                for name in ("mass_scale", "foot_friction"):
+                    _call(env.sim, "setParameter@Robot", name, 1.0)
+            seen = []
+            run_episode(env, controller("model_zmp", float(env.params["waist_max_velocity"])),
+                        options={"ball_mass": 3.6, "release_angle_deg": 30.0},
+                        on_step=lambda o, a, r, nxt, te, tr, info: seen.append(nxt))
+            return np.array(seen)
+        finally:
+            env.close()
+
+    built, nominal = trajectory(False), trajectory(True)
+    assert built.shape == nominal.shape and np.array_equal(built, nominal)
+
+
 def test_transfer_matrix_smoke(tmp_path):
     """``make transfer SCALE=smoke``'s path, narrowed to stay quick: the locked waist and a
     freshly trained DDPG agent, on both engines, nominal and one step of delay and a lighter
@@ -431,6 +460,7 @@ def test_transfer_matrix_smoke(tmp_path):
     assert {(r["strategy"], r["trained_on"]) for r in rows} == {("locked", "–"), ("ddpg", "pybullet")}
     report = (out / "transfer.md").read_text()
     assert "| locked | – | " in report and "Degrades least" in report and "mujoco / delay" in report
+    assert "| ddpg | pybullet | pybullet | mujoco | " in report  # the change of simulator
     assert "Incomplete" not in report
     assert (out / "transfer.png").stat().st_size > 0
     # Interrupted in a cell: the finished cells are reused, the torn one is evaluated again.

@@ -130,8 +130,12 @@ class PybulletBiped(BipedScripts, PybulletEngine):
         p.changeDynamics(self.plane, -1, lateralFriction=FRICTION, physicsClientId=cid)
         for link in range(-1, p.getNumJoints(self.body, physicsClientId=cid)):
             # No artificial damping: the fall and the impact are the physics under study.
-            p.changeDynamics(self.body, link, lateralFriction=FRICTION, linearDamping=0.0,
-                             angularDamping=0.0, physicsClientId=cid)
+            p.changeDynamics(self.body, link, linearDamping=0.0, angularDamping=0.0,
+                             physicsClientId=cid)
+            # A call of its own: combined with the damping keywords on a link (not the base),
+            # pybullet silently keeps its default 0.5, which made every sole-floor contact 0.5
+            # and the ball's 0.25 until 2026-12-21 (docs/engines.md, Friction).
+            p.changeDynamics(self.body, link, lateralFriction=FRICTION, physicsClientId=cid)
         for link in (-1, 0, 1):
             p.changeDynamics(self.pend, link, linearDamping=0.0, angularDamping=0.0, physicsClientId=cid)
         # Object tree, parents before children (CoppeliaSim-like aliases).
