@@ -13,7 +13,8 @@ perturbation, on the same impacts (``--scale smoke``: the 4 of the fall-probabil
 * ``nominal``: the scene as calibrated;
 * ``mass-10`` / ``mass+10``: every link of the robot 10 % lighter / heavier (scene parameter
   ``mass_scale``; inertias scale with the masses);
-* ``friction×0.5`` / ``friction×1.5``: the sole–floor Coulomb coefficient (``foot_friction``);
+* ``friction×0.5`` / ``friction×1.5``: the sole–floor Coulomb coefficient (``foot_friction``,
+  0.5 as built);
 * ``zmp-noise``: Gaussian noise of 3 mm on the ZMP the strategy observes (``client.envs.perturb``);
 * ``delay``: each command acts one 10 ms step late.
 
@@ -55,7 +56,7 @@ ZMP_NOISE_M = 0.003  # "a few mm" (issue 13): a six-axis sensor's error seen on 
 @dataclass(frozen=True)
 class Perturbation:
     name: str
-    scene: tuple[tuple[str, float], ...] = ()  # setParameter@Robot values
+    scene: tuple[tuple[str, float], ...] = ()  # setParameter@Robot: (name, factor of the default)
     zmp_noise_m: float = 0.0
     delay_steps: int = 0
 
@@ -73,7 +74,7 @@ PERTURBATIONS = (
     Perturbation("zmp-noise", zmp_noise_m=ZMP_NOISE_M),
     Perturbation("delay", delay_steps=1),
 )
-NOMINAL_SCENE = (("mass_scale", 1.0), ("foot_friction", 1.0))
+ROBOT_PARAMETERS = ("mass_scale", "foot_friction")  # what a perturbation of the scene may scale
 
 
 @dataclass(frozen=True)
@@ -151,9 +152,12 @@ def _write_rows(path: Path, rows: list[dict], append: bool) -> None:
         os.fsync(f.fileno())
 
 
-def _set_scene(env: BipedEnv, values: tuple[tuple[str, float], ...]) -> None:
+def _set_scene(env: BipedEnv, factors: tuple[tuple[str, float], ...]) -> None:
+    """Every robot parameter at its default (``env.params``, read when the env was made) times
+    the perturbation's factor, 1 for the others."""
     env.sim.stopSimulation()  # scene parameters are set while stopped
-    for name, value in dict(NOMINAL_SCENE + values).items():
+    for name in ROBOT_PARAMETERS:
+        value = float(env.params[name]) * dict(factors).get(name, 1.0)
         env.sim.callScriptFunction("setParameter@Robot", env.sim.scripttype_childscript, name, value)
 
 

@@ -385,11 +385,11 @@ def test_scene_perturbations_change_the_robot_and_are_reported(sim, server):
     settable while stopped, reported by getParameters, and they act: standing, the sensors carry
     the scaled weight."""
     prm = _call(sim, "getParameters@Robot")
-    assert prm["mass_scale"] == 1.0 and prm["foot_friction"] == 1.0
+    assert prm["mass_scale"] == 1.0 and prm["foot_friction"] == 0.5  # FRICTION, biped_common
     try:
         sim.stopSimulation()
         _call(sim, "setParameter@Robot", "mass_scale", 1.1)
-        _call(sim, "setParameter@Robot", "foot_friction", 0.5)
+        _call(sim, "setParameter@Robot", "foot_friction", 0.25)
         scaled = _call(sim, "getParameters@Robot")
         assert scaled["total_mass"] == pytest.approx(1.1 * prm["total_mass"])
         _restart(sim, ball_mass=0.0)
@@ -404,7 +404,7 @@ def test_scene_perturbations_change_the_robot_and_are_reported(sim, server):
     finally:
         sim.stopSimulation()
         _call(sim, "setParameter@Robot", "mass_scale", 1.0)
-        _call(sim, "setParameter@Robot", "foot_friction", 1.0)
+        _call(sim, "setParameter@Robot", "foot_friction", prm["foot_friction"])
         _call(sim, "setParameter@Robot", "ball_mass", prm["ball_mass"])
 
 
@@ -413,7 +413,7 @@ def test_nominal_robot_parameters_leave_the_scene_as_built(engine):
     """Setting ``mass_scale`` and ``foot_friction`` to their defaults changes nothing: the same
     impact gives the same trajectory, bit for bit, as on the scene as built. (pybullet once
     dropped the friction given beside damping keywords: the scene as built had soles of 0.5,
-    not its 1.0, and the transfer matrix's nominal differed from every other run's.)"""
+    not the 1.0 it named, and the transfer matrix's nominal differed from every other run's.)"""
     from client.envs.biped import BipedEnv
     from client.rollout import run_episode
     from reproduction.fall_probability import controller
@@ -424,7 +424,7 @@ def test_nominal_robot_parameters_leave_the_scene_as_built(engine):
             if set_nominal:
                 env.sim.stopSimulation()
                 for name in ("mass_scale", "foot_friction"):
-                    _call(env.sim, "setParameter@Robot", name, 1.0)
+                    _call(env.sim, "setParameter@Robot", name, env.params[name])
             seen = []
             run_episode(env, controller("model_zmp", float(env.params["waist_max_velocity"])),
                         options={"ball_mass": 3.6, "release_angle_deg": 30.0},

@@ -13,7 +13,11 @@ from ..engines.base import EngineError, ScriptFunction
 from . import biped_model as bm
 
 LEG_MAX_TORQUE = 3000.0  # N·m: stiff enough that the legs do not visibly yield under the impact
-FRICTION = 1.0  # sole–ground Coulomb coefficient (rubber on floor); no slip in this task
+# Sole–floor Coulomb coefficient, and every robot link's (the ball meets the back with this
+# times its own 0.5). 0.5: what pybullet's scene had when every result in docs/ was measured
+# (it was meant to be 1.0 and silently kept pybullet's default; docs/engines.md, Friction).
+# No foot slides 2 cm in any impact of the sweep at 0.5.
+FRICTION = 0.5
 WAIST_POSITION_GAIN = 10.0  # 1/s: removes creep within ~0.1 s, far below the 100 Hz pass rate
 CAMERA_VIEW = {"eye": (-0.3, -4.5, 1.05), "target": (-0.3, 0.0, 1.05),
                "resolution": (240, 320), "perspective_angle_deg": 28.0}

@@ -82,6 +82,9 @@ from .biped_instances import BipedInstances
 
 p = import_pybullet()
 
+# pybullet multiplies two bodies' coefficients: with the plane at 1 a contact's coefficient is
+# the robot link's (FRICTION), and the ball's default 0.5 times it on the back.
+PLANE_FRICTION = 1.0
 SOLVER_ITERATIONS = 50  # contact accuracy: the CoP check and the 2 % weight test need it
 # Colours (RGBA) of the camera's picture, by URDF link name prefix; visual only.
 LINK_COLOURS = (("torso", (0.85, 0.85, 0.88, 1.0)), ("pelvis", (0.30, 0.32, 0.38, 1.0)),
@@ -127,14 +130,13 @@ class PybulletBiped(BipedScripts, PybulletEngine):
             p.getJointInfo(self.body, j, physicsClientId=cid)[1].decode(): j
             for j in range(p.getNumJoints(self.body, physicsClientId=cid))
         }
-        p.changeDynamics(self.plane, -1, lateralFriction=FRICTION, physicsClientId=cid)
+        p.changeDynamics(self.plane, -1, lateralFriction=PLANE_FRICTION, physicsClientId=cid)
         for link in range(-1, p.getNumJoints(self.body, physicsClientId=cid)):
             # No artificial damping: the fall and the impact are the physics under study.
             p.changeDynamics(self.body, link, linearDamping=0.0, angularDamping=0.0,
                              physicsClientId=cid)
             # A call of its own: combined with the damping keywords on a link (not the base),
-            # pybullet silently keeps its default 0.5, which made every sole-floor contact 0.5
-            # and the ball's 0.25 until 2026-12-21 (docs/engines.md, Friction).
+            # pybullet silently keeps its default (docs/engines.md, Friction).
             p.changeDynamics(self.body, link, lateralFriction=FRICTION, physicsClientId=cid)
         for link in (-1, 0, 1):
             p.changeDynamics(self.pend, link, linearDamping=0.0, angularDamping=0.0, physicsClientId=cid)
@@ -209,10 +211,10 @@ class PybulletBiped(BipedScripts, PybulletEngine):
         for link, (mass, inertia) in self._link_mass0.items():
             p.changeDynamics(self.body, link, mass=scale * mass,
                              localInertiaDiagonal=[scale * i for i in inertia], physicsClientId=cid)
-        # pybullet multiplies the two bodies' coefficients; the plane keeps FRICTION = 1.
+        # pybullet multiplies the two bodies' coefficients: the sole's over the plane's.
         for h in self.sensors.values():
             p.changeDynamics(self.body, self._entries[h].index,
-                             lateralFriction=float(self.parameters["foot_friction"]) / FRICTION,
+                             lateralFriction=float(self.parameters["foot_friction"]) / PLANE_FRICTION,
                              physicsClientId=cid)
 
     # --- lifecycle ----------------------------------------------------------------------------
