@@ -40,9 +40,9 @@ waist controller (``client/controllers.py``) keeps it up, feet planted (slide < 
 to ≈ 19–20 N·s; none of the ≈ 90 open-loop waist profiles and ≈ 550 feedback gains we tried
 saved an impact above ≈ 21 N·s. The default ball, 3.25 kg released
 from 30° (≈ 17.6 N·s), topples the locked robot (after ≈ 1.8 s) and is one the waist can save:
-the task the agents train on. All measured in pybullet; on MuJoCo the thresholds are the same
-within ±0.3 N·s, and the default ball is a threshold case there (the locked robot stands:
-docs/engines.md). The previous calibration (1.00 m strike, 0.22 m foot, 5 kg ball,
+the task the agents train on. All measured in pybullet; on MuJoCo (same friction) the
+thresholds are the same within ±0.3 N·s, and the default ball topples the locked robot there
+too (after 1.88 s; docs/engines.md). The previous calibration (1.00 m strike, 0.22 m foot, 5 kg ball,
 no waist acceleration limit) had no planted-feet save at its default ball at all.
 """
 from __future__ import annotations
