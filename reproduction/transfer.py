@@ -2,13 +2,15 @@
 
     python -m reproduction.transfer [--scale smoke|paper] [--out results] [--agent DIR ...]
                                     [--engines pybullet,mujoco] [--perturbations a,b,...]
-                                    [--strategies locked,model_zmp,...]
+                                    [--strategies locked,model_zmp,...] [--jobs N]
+                                    [--executor local|ray] [--planner-stride K]
 
 Every strategy (the classical controllers, and each trained agent given by its run directory,
 whose ``run.json`` says the engine it was trained on; the seeds of one algorithm trained on one
 engine are pooled, each seed on every impact) is evaluated on every engine under every
 perturbation, on the same impacts (``--scale smoke``: the 4 of the fall-probability smoke sweep;
-``paper``: its 112). Perturbations (``PERTURBATIONS``):
+``paper``: its 112; a planner, MB-MPC, takes every K-th of them, ``impacts_for``).
+Perturbations (``PERTURBATIONS``):
 
 * ``nominal``: the scene as calibrated;
 * ``mass-10`` / ``mass+10``: every link of the robot 10 % lighter / heavier (scene parameter
@@ -19,10 +21,13 @@ perturbation, on the same impacts (``--scale smoke``: the 4 of the fall-probabil
 * ``delay``: each command acts one 10 ms step late.
 
 Output ``<out>/transfer.md`` (fall probability with its 95 % Wilson interval per (strategy,
-trained on, evaluated on, perturbation), and the headline: which strategy degrades least from
-its own nominal), ``<out>/transfer.csv`` (every episode) and ``<out>/transfer.png`` (heatmap).
+trained on, evaluated on, perturbation); the change of simulator, paired over the same
+checkpoints and impacts; and the headline: which strategy degrades least from its own
+nominal), ``<out>/transfer.csv`` (every episode) and ``<out>/transfer.png`` (heatmap).
 
-A cell is one checkpoint or controller on one engine under one perturbation, over every impact.
+A cell is one checkpoint or controller on one engine under one perturbation, over its impacts,
+on an env with its own embedded server: ``--jobs N`` evaluates N at a time in worker processes,
+``--executor ray`` makes each one a Ray task.
 Each cell's rows are appended to ``transfer.csv`` as soon as it is finished, so an interrupted
 matrix loses at most the cell in progress: the same command again reuses every finished cell
 (one row per impact of this sweep) and evaluates the rest; ``--report-only`` writes the report
