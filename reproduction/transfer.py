@@ -54,7 +54,7 @@ from .fall_probability import controller, load_agent_policy, sweep, wilson_inter
 from .pipeline import take_back_sigint
 
 CLASSICAL = ("locked", "model_zmp", "zmp_feedback")
-PLANNERS = ("mbmpc",)  # agents that plan at every step: ≈ 15 min a cell here, an actor's ≈ 1 (112 impacts)
+PLANNERS = ("mbmpc",)  # plan at every step: ≈ 15 min a cell of 112 impacts here, an actor ≈ 1
 ZMP_NOISE_M = 0.003  # "a few mm" (issue 13): a six-axis sensor's error seen on the ZMP
 
 
@@ -138,7 +138,7 @@ def load_cells(path: Path, impacts: list[tuple[float, float]],
         by_cell.setdefault(_row_key(r), []).append(r)
     kept, done = [], set()
     for key, cell in by_cell.items():
-        mine = impacts[::planner_stride] if key[0] in PLANNERS else impacts
+        mine = impacts_for(key[0], impacts, planner_stride)
         if sorted((r["ball_mass"], r["release_angle_deg"]) for r in cell) == \
                 sorted((float(m), float(a)) for m, a in mine):
             kept += cell
@@ -166,7 +166,6 @@ def _set_scene(env: BipedEnv, factors: tuple[tuple[str, float], ...]) -> None:
         env.sim.callScriptFunction("setParameter@Robot", env.sim.scripttype_childscript, name, value)
 
 
-
 def evaluation_order(strategies: list[Strategy]) -> list[Strategy]:
     """Controllers first, then the agents seed by seed (seed 1 of every algorithm before seed 2
     of any; within a seed the planners last): an interrupted matrix has whole rows for the cheap
@@ -177,12 +176,12 @@ def evaluation_order(strategies: list[Strategy]) -> list[Strategy]:
     return ctrl + agents
 
 
-def impacts_for(s: Strategy, impacts: list[tuple[float, float]],
+def impacts_for(strategy: str, impacts: list[tuple[float, float]],
                 planner_stride: int = 1) -> list[tuple[float, float]]:
-    """The impacts of ``s``'s cells: every impact, or for a planner (``PLANNERS``: ≈ 15 min a
-    cell on 112 impacts) every ``planner_stride``-th of the mass-major sweep (stride 4: 28 impacts, every mass
-    and every release angle among them; its interval is wider, and says so)."""
-    return impacts[::planner_stride] if s.name in PLANNERS else impacts
+    """The impacts of a strategy's cells: every impact, or for a planner (``PLANNERS``) every
+    ``planner_stride``-th of the mass-major sweep (stride 4: 28 impacts, every mass and every
+    release angle among them; its interval is wider, and says so)."""
+    return impacts[::planner_stride] if strategy in PLANNERS else impacts
 
 
 def evaluate_cell(s: Strategy, engine: str, pert: Perturbation,
@@ -275,7 +274,7 @@ def evaluate(engines: list[str], perturbations: list[Perturbation], strategies: 
     and perturbation, before the next strategy's), ``jobs`` cells at a time (``executor``
     ``local``: worker processes here; ``ray``: Ray tasks); ``on_cell(rows)`` gets each cell as
     it finishes."""
-    tasks = [(s, e, p, impacts_for(s, impacts, planner_stride))
+    tasks = [(s, e, p, impacts_for(s.name, impacts, planner_stride))
              for s in evaluation_order(strategies) for e in engines for p in perturbations
              if cell_key(s, e, p.name) not in done]
     rows: list[dict] = []

@@ -494,10 +494,10 @@ def test_transfer_planner_takes_every_kth_impact(tmp_path):
     impacts = sweep()
     mpc = transfer.Strategy("mbmpc", "pybullet", "runs/mbmpc/seed1", 1)
     ddpg = transfer.Strategy("ddpg", "pybullet", "runs/ddpg/seed1", 1)
-    thin = transfer.impacts_for(mpc, impacts, 4)
+    thin = transfer.impacts_for(mpc.name, impacts, 4)
     assert len(thin) == 28 and {m for m, _ in thin} == {m for m, _ in impacts} and \
         {a for _, a in thin} == {a for _, a in impacts}
-    assert transfer.impacts_for(ddpg, impacts, 4) == impacts
+    assert transfer.impacts_for(ddpg.name, impacts, 4) == impacts
 
     def cell(s, imp, pert):
         return [{"strategy": s.name, "trained_on": s.trained_on, "checkpoint": s.source,
