@@ -351,6 +351,18 @@ def engine_change(rows: list[dict], engines: list[str], n_boot: int = 10_000,
     return out
 
 
+def _better_than_doing_nothing(table: dict, strategy: str, trained_on: str,
+                               engines: list[str]) -> bool:
+    """The locked waist itself, or a strategy whose nominal fall probability at home is below
+    the locked waist's there (without a locked row: below 1)."""
+    if strategy == "locked":
+        return True
+    home = trained_on if trained_on in engines else engines[0]
+    k, n = table[(strategy, trained_on, home, "nominal")]
+    locked = table.get(("locked", "–", home, "nominal"))
+    return k / n < (locked[0] / locked[1] if locked else 1.0)
+
+
 def _columns(table: dict, engines: list[str], perturbations: list[Perturbation]) -> list[tuple[str, str]]:
     return [(e, p.name) for e in engines for p in perturbations]
 
@@ -422,13 +434,13 @@ def write_report(rows: list[dict], out: Path, engines: list[str],
     ranked.sort(key=lambda r: (r[0], r[3]))  # ties: the one that falls less at home first
     for deg, s, t, nom in ranked:
         lines.append(f"| {s} | {t} | {nom:.2f} | {nom + deg:.2f} | {deg:+.2f} |")
-    # A strategy that already falls on every impact at home cannot degrade: not a candidate.
-    candidates = [r for r in ranked if r[3] < 1.0]
+    candidates = [r for r in ranked if _better_than_doing_nothing(table, r[1], r[2], engines)]
     if candidates:
         deg, s, t, nom = candidates[0]
         lines += ["", f"Degrades least: **{s}**{'' if t == '–' else f' (trained on {t})'}, "
-                      f"{deg:+.2f} from its nominal {nom:.2f} (strategies that fall on every "
-                      "impact at home are not candidates)."]
+                      f"{deg:+.2f} from its nominal {nom:.2f}. Candidates: the locked waist and "
+                      "every strategy that falls less than it at home (one that falls more, or "
+                      "on every impact, has nothing to lose)."]
     path = out / "transfer.md"
     path.write_text("\n".join(lines) + "\n")
     _heatmap(table, keys, cols, out / "transfer.png")
