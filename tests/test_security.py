@@ -125,7 +125,9 @@ def test_key_added_to_allowed_works_without_restart(curve_server, keys, tmp_path
 
 
 def test_keys_for_a_server_without_curve_are_a_clear_error(reference_server, keys):
-    assert _refused(reference_server.address, keys, "does not use CURVE") < 5.0  # never a hang
+    # Named as such, or (libzmq at times only hangs up) as the CURVE handshake's failure.
+    assert _refused(reference_server.address, keys,
+                    "does not use CURVE|does it use CURVE keys") < 5.0  # never a hang
 
 
 def test_a_handshake_that_never_completes_is_named_at_the_timeout():

@@ -244,8 +244,11 @@ class RemoteApiClient:
             return (f"{where} does not use CURVE keys (started without --curve?), but keys were "
                     f"given ({self.keys})")
         if self._curve is not None:
+            # A hang-up at every handshake: a CURVE server with another public key, or (at times,
+            # instead of naming the mechanism mismatch) a server that does not use CURVE at all.
             return (f"CURVE handshake with {where} failed: is {self.keys}/{SERVER_PUBLIC_KEY} "
-                    f"that server's public key? (ZeroMQ event {kind:#x}, value {value:#x})")
+                    "that server's public key, and does it use CURVE keys (started with "
+                    f"--curve)? (ZeroMQ event {kind:#x}, value {value:#x})")
         if kind == zmq.EVENT_HANDSHAKE_FAILED_NO_DETAIL:
             return (f"{where} hangs up at every handshake: it probably requires CURVE keys "
                     "(--curve); give keys=DIR (--sim-keys DIR)")
