@@ -244,8 +244,7 @@ def _map_local(tasks: list[tuple], jobs: int):
         return
     import multiprocessing
 
-    pool = multiprocessing.get_context("spawn").Pool(jobs, initializer=_quiet_worker,
-                                                     maxtasksperchild=None)
+    pool = multiprocessing.get_context("spawn").Pool(jobs, initializer=_quiet_worker)
     try:
         yield from pool.imap_unordered(_cell_task, tasks, chunksize=1)
         pool.close()
