@@ -1,7 +1,7 @@
 """What the vrep physics profile does to the scenes (issue 27 item 2), measured beside the project
 profile; the numbers in docs/engines.md, Physics profiles, come from here.
 
-    python -m bench.profile_gap [--sweep] [--out results/profile-gap]
+    python -m bench.profile_gap [--sweep] [--out results]
 
 Everything runs in-process (``sim_server.local.LocalClient``: the server's own API, simulation
 and engines without the wire; the same numbers as over ZeroMQ), pybullet with
@@ -17,16 +17,19 @@ and engines without the wire; the same numbers as over ZeroMQ), pybullet with
    (contact made or lost) over the whole episode: a fall lifts a foot once or twice, "chatter"
    would be many;
 3. ``--sweep``: the 112 impacts of the fall-probability sweep for both strategies and both
-   profiles (falls, same outcome, fall-time gap, largest slide), written to
-   ``<out>/profile-gap.csv``.
+   profiles (falls, same outcome, fall-time gap, largest slide).
+
+The data go to ``<out>`` (default ``results/``) as ``profile-gap-cart-table.csv``,
+``profile-gap.csv`` (every biped episode) and ``profile-gap.json`` (when, where, the command);
+``make publish`` adds them to the ledger and ``make docs`` prints docs/engines.md's tables from
+there (``reproduction.report.profile_gap``), so a measurement is never typed.
 """
 from __future__ import annotations
 
 import argparse
-import csv
+import json
 import math
 import os
-import statistics
 import time
 from pathlib import Path
 
@@ -35,11 +38,12 @@ import numpy as np
 from client.controllers import LockedWaist, ModelZmpController
 from client.envs.biped import BipedEnv
 from client.rollout import run_episode
+from client.run_dir import git_commit, machine
+from reproduction.report import profile_gap as report
 from reproduction.studies.fall_probability import ANGLES_DEG, MASSES_KG
 from sim_server.local import LocalClient
 
-PROFILES = ("project", "vrep")
-SLIDE_M = 0.02  # the sweep's "feet planted" bound (reproduction.studies.fall_probability)
+PROFILES = report.PROFILES
 CONTACT_N = 1.0  # a foot whose vertical force is below this has lost the floor
 STEPS = [5.0] * 20 + [-5.0] * 20 + [5.0] * 20 + [-5.0] * 20 + [0.0] * 20  # N, 1 s
 
@@ -62,18 +66,18 @@ def cart_table_run(engine: str, profile: str | None, forces: list[float]) -> np.
         client.close()
 
 
-def cart_table_gap() -> list[str]:
-    lines = ["| pybullet profile vs reference | no force: max \\|Δθ\\| | ±5 N steps: max \\|Δθ\\| "
-             "| max \\|Δx\\| |", "|---|---|---|---|"]
+def cart_table_gap() -> list[dict]:
+    """Per profile and forcing (``none``: 1 s unforced; ``steps``: the ±5 N steps), the largest
+    gap of pybullet's trajectory from the reference engine's."""
+    rows = []
     for profile in PROFILES:
-        gaps = []
-        for forces in ([0.0] * 100, STEPS):
+        for forcing, forces in (("none", [0.0] * 100), ("steps", STEPS)):
             ref = cart_table_run("reference", None, forces)
             other = cart_table_run("pybullet", profile, forces)
-            gaps.append((np.abs(other[:, 0] - ref[:, 0]).max(), np.abs(other[:, 2] - ref[:, 2]).max()))
-        lines.append(f"| {profile} | {gaps[0][0]:.1e} rad | {gaps[1][0]:.1e} rad | "
-                     f"{max(gaps[0][1], gaps[1][1]):.1e} m |")
-    return lines
+            rows.append({"profile": profile, "forcing": forcing,
+                         "max_abs_dtheta_rad": float(np.abs(other[:, 0] - ref[:, 0]).max()),
+                         "max_abs_dx_m": float(np.abs(other[:, 2] - ref[:, 2]).max())})
+    return rows
 
 
 # ----------------------------------------------------------------------------- biped
@@ -113,23 +117,20 @@ def episode(env: _RecordingEnv, strategy: str, mass: float, angle: float) -> dic
             "contact_flips": flips}
 
 
-def calibration() -> list[str]:
-    lines = ["| profile | ball | strategy | outcome | largest slide | Δf_z std, 0.2–0.7 s after "
-             "hit | contact flips, whole episode |", "|---|---|---|---|---|---|---|"]
+def calibration_rows() -> list[dict]:
+    """The training ball (3.25 kg) and the calibration's 3.5 kg, both from 30°, per profile and
+    strategy."""
+    rows = []
     for profile in PROFILES:
         env = _RecordingEnv(sim=LocalClient("biped", "pybullet", profile=profile))
         try:
             for mass in (3.25, 3.5):
                 for strategy in ("locked", "model_zmp"):
-                    r = episode(env, strategy, mass, 30.0)
-                    outcome = (f"falls {r['fall_time_s']:.2f} s after the hit" if r["fallen"]
-                               else "stands 3 s")
-                    lines.append(f"| {profile} | {mass} kg from 30° ({r['impact_momentum']:.1f} N·s) "
-                                 f"| {strategy} | {outcome} | {r['max_foot_slide_m'] * 100:.2f} cm | "
-                                 f"{r['dfz_std_N']:.1f} N | {r['contact_flips']} |")
+                    rows.append({"set": "calibration", "profile": profile,
+                                 **episode(env, strategy, mass, 30.0)})
         finally:
             env.close()
-    return lines
+    return rows
 
 
 def sweep_rows() -> list[dict]:
@@ -140,59 +141,36 @@ def sweep_rows() -> list[dict]:
             for strategy in ("locked", "model_zmp"):
                 for m in MASSES_KG:
                     for a in ANGLES_DEG:
-                        rows.append({"profile": profile, **episode(env, strategy, m, a)})
+                        rows.append({"set": "sweep", "profile": profile,
+                                     **episode(env, strategy, m, a)})
         finally:
             env.close()
     return rows
 
 
-def sweep_summary(rows: list[dict]) -> list[str]:
-    lines = ["| strategy | falls project | falls vrep | same outcome | Δ fall time vrep − project "
-             "(both fell) | largest slide project / vrep | slides ≥ 2 cm project / vrep | "
-             "contact flips per episode, mean / max, project; vrep |", "|---|---|---|---|---|---|---|---|"]
-    for strategy in ("locked", "model_zmp"):
-        by = {p: {(r["ball_mass"], r["release_angle_deg"]): r for r in rows
-                  if r["profile"] == p and r["strategy"] == strategy} for p in PROFILES}
-        keys = sorted(by["project"])
-        a, b = by["project"], by["vrep"]
-        same = sum(a[k]["fallen"] == b[k]["fallen"] for k in keys)
-        dt = [b[k]["fall_time_s"] - a[k]["fall_time_s"] for k in keys
-              if a[k]["fallen"] and b[k]["fallen"]]
-        dts = (f"mean {statistics.mean(dt):+.2f} s, max \\|Δ\\| {max(abs(d) for d in dt):.2f} s"
-               if dt else "–")
-        lines.append(
-            f"| {strategy} | {sum(a[k]['fallen'] for k in keys)} / {len(keys)} | "
-            f"{sum(b[k]['fallen'] for k in keys)} / {len(keys)} | {same} / {len(keys)} | {dts} | "
-            f"{max(a[k]['max_foot_slide_m'] for k in keys) * 1e3:.1f} / "
-            f"{max(b[k]['max_foot_slide_m'] for k in keys) * 1e3:.1f} mm | "
-            f"{sum(a[k]['max_foot_slide_m'] >= SLIDE_M for k in keys)} / "
-            f"{sum(b[k]['max_foot_slide_m'] >= SLIDE_M for k in keys)} | "
-            f"{statistics.mean(a[k]['contact_flips'] for k in keys):.1f} / "
-            f"{max(a[k]['contact_flips'] for k in keys)}; "
-            f"{statistics.mean(b[k]['contact_flips'] for k in keys):.1f} / "
-            f"{max(b[k]['contact_flips'] for k in keys)} |")
-    return lines
-
-
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--sweep", action="store_true", help="also the 112-impact sweep")
-    ap.add_argument("--out", default="results/profile-gap")
+    ap.add_argument("--out", type=Path, default=Path("results"),
+                    help="where the data files go (default results/, which make publish reads)")
     args = ap.parse_args(argv)
-    t0 = time.perf_counter()
-    print(f"(load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores)")
-    print("\n".join(["", "## cart-table", *cart_table_gap(), "", "## biped calibration",
-                     *calibration()]), flush=True)
-    if args.sweep:
-        rows = sweep_rows()
-        out = Path(args.out)
-        out.mkdir(parents=True, exist_ok=True)
-        with open(out / "profile-gap.csv", "w", newline="") as f:
-            w = csv.DictWriter(f, fieldnames=list(rows[0]))
-            w.writeheader()
-            w.writerows(rows)
-        print("\n".join(["", "## fall sweep", *sweep_summary(rows)]))
-    print(f"\n({time.perf_counter() - t0:.0f} s)")
+    t0, started, before = time.monotonic(), time.time(), os.getloadavg()
+    print(f"(load average {before[0]:.1f} on {os.cpu_count()} cores)", flush=True)
+    args.out.mkdir(parents=True, exist_ok=True)
+    report.write_csv(args.out / report.CART_TABLE_CSV, report.CART_TABLE_FIELDS, cart_table_gap())
+    episodes = calibration_rows() + (sweep_rows() if args.sweep else [])
+    report.write_csv(args.out / report.EPISODES_CSV, report.EPISODE_FIELDS, episodes)
+    command = "python -m bench.profile_gap" + (" --sweep" if args.sweep else "")
+    source = {"started": time.strftime("%Y-%m-%dT%H:%M:%S%z", time.localtime(started)),
+              "wall_s": round(time.monotonic() - t0, 1),
+              "load_before": [round(x, 2) for x in before],
+              "load_after": [round(x, 2) for x in os.getloadavg()],
+              "machine": machine(), "git_commit": git_commit(), "command": command}
+    (args.out / report.SOURCE_JSON).write_text(json.dumps(source, indent=1, sort_keys=True) + "\n")
+    parts = ["cart-table", "calibration"] + (["sweep", "disagreements"] if args.sweep else [])
+    for part in parts:
+        print(f"\n## {part}", *report.lines(args.out, part), sep="\n")
+    print(f"\n{report.source_line(source)}\n(data in {args.out}: make publish adds it to the ledger)")
     return 0
 
 

@@ -36,6 +36,8 @@ Generators:
   equal or from which episode they differ;
 - ``fall-summary``: one sentence on that sweep, the learned waists against the classical one;
 - ``fall-probability``: the ledger's sweep, per strategy, and the abstract's claim on it;
+- ``profile-gap part=source|cart-table|calibration|sweep|disagreements``: what the vrep physics
+  profile does to the scenes, from ``python -m bench.profile_gap --sweep``'s data (issue 27);
 - ``crosscheck tasks=biped,cart-table-2``: the Stable-Baselines3 grid on those tasks as far as
   the ledger holds it (how much is in, final scores beside ours, verdicts).
 """
@@ -60,7 +62,7 @@ from client.run_dir import MANIFEST
 from ..core import ledger as ledger_core
 from ..core import reference, runs
 from ..core.runs import LEDGER, REPO
-from ..report import diff, stats
+from ..report import diff, profile_gap, stats
 from ..report.tables import markdown_table
 from . import crosscheck, fall_probability, numerals, protocol
 from .figure_targets import SCORE_FIGURES, TARGETS
@@ -323,6 +325,15 @@ def _crosscheck(ledger: Path, tasks: str) -> list[str]:
             for line in crosscheck.sections(ledger, "paper", job_list)]
 
 
+def _profile_gap(ledger: Path, part: str) -> list[str]:
+    """One part of what the vrep physics profile does to the scenes (``bench.profile_gap``'s
+    data in the ledger): ``source``, ``cart-table``, ``calibration``, ``sweep``, ``disagreements``."""
+    try:
+        return profile_gap.lines(ledger, part)
+    except ValueError as exc:
+        raise protocol.BadArguments(str(exc)) from None
+
+
 GENERATORS: dict[str, Callable[..., list[str]]] = {"verdicts": _verdicts,
                                                    "verdict-changes": _verdict_changes,
                                                    "physics-flips": _physics_flips,
@@ -334,7 +345,8 @@ GENERATORS: dict[str, Callable[..., list[str]]] = {"verdicts": _verdicts,
                                                    "table1": _table1,
                                                    "recheck": _recheck,
                                                    "fall-summary": _fall_summary,
-                                                   "fall-probability": _fall_probability}
+                                                   "fall-probability": _fall_probability,
+                                                   "profile-gap": _profile_gap}
 
 
 # Pictures the docs show that the ledger draws: docs/img/<name>, drawn by `python -m reproduction
