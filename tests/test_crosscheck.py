@@ -200,3 +200,22 @@ def test_our_runs_are_each_counted_once():
     ours = crosscheck._ours_specs(["biped", "cart-table-2"])
     assert len(ours) == len(set(ours))
     assert {(s.task, s.algo) for s in ours} >= {("biped", "ddpg"), ("biped", "mbmpc")}
+
+
+def test_a_stop_marks_the_runs_left_running(tmp_path):
+    """A spawned worker stopped by its parent never reaches train()'s own handler; the stop path
+    marks its run interrupted (so publish and a rerun see it for what it is), and leaves a
+    finished run alone."""
+    from client import run_dir as rd
+    job_list = crosscheck.jobs("smoke")
+    assert len(job_list) == 2
+    root = crosscheck.crosscheck_root("smoke", tmp_path)
+    dirs = [runs.run_dir(root, j.task, j.label, j.seed) for j in job_list]
+    for d, status in zip(dirs, ("running", "complete")):
+        d.mkdir(parents=True)
+        rd.write_json(d / rd.MANIFEST, {"status": status, "message": None, "seed": 1})
+    assert crosscheck.mark_interrupted(root, job_list) == [job_list[0].name]
+    first, second = (json.loads((d / rd.MANIFEST).read_text()) for d in dirs)
+    assert first["status"] == "interrupted" and "rerun starts over" in first["message"]
+    assert second["status"] == "complete" and second["message"] is None
+    assert crosscheck.mark_interrupted(root, job_list) == []

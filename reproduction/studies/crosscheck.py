@@ -409,6 +409,25 @@ def train(job: Job, root: Path, log=print) -> dict:
     return run
 
 
+def mark_interrupted(root: Path, job_list: list[Job]) -> list[str]:
+    """Every run of ``job_list`` whose run.json still says ``running`` after a stop is marked
+    ``interrupted``: a spawned worker is terminated by its parent without reaching ``train``'s
+    own handler, and a run left ``running`` would look in progress forever. Returns their names."""
+    stopped = []
+    for job in job_list:
+        out = runs.run_dir(root, job.task, job.label, job.seed)
+        try:
+            m = rd.read_manifest(out)
+        except rd.DamagedRun:
+            continue
+        if m and m.get("status") == "running":
+            m.update(status="interrupted", message="interrupted (its worker was stopped); "
+                     "rerun starts over")
+            rd.write_json(out / rd.MANIFEST, m)
+            stopped.append(job.name)
+    return stopped
+
+
 class _Terminated(Exception):
     pass
 
@@ -687,7 +706,9 @@ def main(argv: list[str] | None = None) -> int:
             executors.make("local", jobs=args.jobs or 1).map(train, [(job, root) for job in job_list],
                                                          done)
         except (KeyboardInterrupt, _Terminated):
-            print("crosscheck: interrupted; finished runs are kept, rerun to continue",
+            stopped = mark_interrupted(root, job_list)
+            print("crosscheck: interrupted; finished runs are kept, rerun to continue"
+                  + (f" ({', '.join(stopped)} marked interrupted)" if stopped else ""),
                   file=sys.stderr)
             return rd.EXIT_INTERRUPTED
         finally:
