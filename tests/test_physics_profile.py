@@ -270,3 +270,34 @@ def test_figure_pipeline_under_vrep_keeps_its_runs_apart(tmp_path, capsys):
                                                         "physics": "vrep"}))
         assert params_changed(meta, spec)           # the project profile's spec: not reused
     assert not (tmp_path / "smoke" / "runs").exists()   # nothing in the default profile's tree
+
+
+def test_profile_gap_data_publish_and_docs_tables(tmp_path):
+    """bench.profile_gap writes what it measured as data (real physics, in-process), publish
+    takes it into a ledger, and the docs tables are drawn from it: the cart-table's gap grows
+    with the coarser step, and the calibration's training ball still topples the locked waist
+    and not the controller under both profiles."""
+    from bench import profile_gap
+    from reproduction.__main__ import main as repro
+    from reproduction.report import profile_gap as report
+    from reproduction.studies.docs import generate
+
+    results, ledger = tmp_path / "results", tmp_path / "ledger"
+    assert profile_gap.main(["--out", str(results)]) == 0
+    gap = {r["profile"] + "/" + r["forcing"]: float(r["max_abs_dtheta_rad"])
+           for r in report.read_csv(results / report.CART_TABLE_CSV)}
+    assert gap["vrep/none"] > 5 * gap["project/none"] and gap["vrep/steps"] > 5 * gap["project/steps"]
+    rows = report.read_csv(results / report.EPISODES_CSV)
+    assert len(rows) == 8 and {r["set"] for r in rows} == {"calibration"}
+    training = {(r["profile"], r["strategy"]): int(r["fallen"]) for r in rows
+                if float(r["ball_mass"]) == 3.25}
+    assert training == {("project", "locked"): 1, ("project", "model_zmp"): 0,
+                        ("vrep", "locked"): 1, ("vrep", "model_zmp"): 0}
+    assert repro(["publish", "--out", str(results), "--ledger", str(ledger),
+                  "--uncommitted-ok"]) == 0
+    assert {p.name for p in ledger.glob("profile-gap*")} == {
+        report.CART_TABLE_CSV, report.EPISODES_CSV, report.SOURCE_JSON}
+    assert "`python -m bench.profile_gap`" in generate("profile-gap part=source", ledger)
+    table = generate("profile-gap part=calibration", ledger).splitlines()
+    assert len(table) == 2 + 8 and "| vrep | 3.25 kg from 30° (17.6 N·s) | waist locked | falls" in table[6]
+    assert generate("profile-gap part=disagreements", ledger).startswith("(this measurement has no")

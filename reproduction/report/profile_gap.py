@@ -99,8 +99,13 @@ def _paired(rows: list[dict], strategy: str) -> list[tuple[dict, dict]]:
                   key=lambda p: key(p[0]))
 
 
+NO_SWEEP = "(this measurement has no fall sweep: `python -m bench.profile_gap --sweep`)"
+
+
 def sweep_lines(rows: list[dict]) -> list[str]:
     """Per strategy: falls under each profile, same outcome, fall-time gap, slides, contacts."""
+    if not any(r["set"] == "sweep" for r in rows):
+        return [NO_SWEEP]
     table = []
     for strategy, label in STRATEGIES.items():
         pairs = _paired(rows, strategy)
@@ -128,6 +133,8 @@ def sweep_lines(rows: list[dict]) -> list[str]:
 
 def disagreement_lines(rows: list[dict]) -> list[str]:
     """The sweep's impacts on which the two profiles disagree about the fall."""
+    if not any(r["set"] == "sweep" for r in rows):
+        return [NO_SWEEP]
     table = [[STRATEGIES[s], f"{float(a['ball_mass']):g} kg", f"{float(a['release_angle_deg']):g}°",
               f"{float(a['impact_momentum']):.1f} N·s", _fate(a), _fate(b)]
              for s in STRATEGIES for a, b in _paired(rows, s) if _fallen(a) != _fallen(b)]
