@@ -30,7 +30,6 @@ import argparse
 import json
 import math
 import os
-import time
 from pathlib import Path
 
 import numpy as np
@@ -38,7 +37,7 @@ import numpy as np
 from client.controllers import LockedWaist, ModelZmpController
 from client.envs.biped import BipedEnv
 from client.rollout import run_episode
-from client.run_dir import git_commit, machine
+from reproduction.core import provenance
 from reproduction.report import profile_gap as report
 from reproduction.studies.fall_probability import ANGLES_DEG, MASSES_KG
 from sim_server.local import LocalClient
@@ -154,23 +153,18 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--out", type=Path, default=Path("results"),
                     help="where the data files go (default results/, which make publish reads)")
     args = ap.parse_args(argv)
-    t0, started, before = time.monotonic(), time.time(), os.getloadavg()
-    print(f"(load average {before[0]:.1f} on {os.cpu_count()} cores)", flush=True)
+    command = "python -m bench.profile_gap" + (" --sweep" if args.sweep else "")
+    measurement = provenance.Measurement(command)
+    print(f"(load average {measurement.load_before[0]:.1f} on {os.cpu_count()} cores)", flush=True)
     args.out.mkdir(parents=True, exist_ok=True)
     report.write_csv(args.out / report.CART_TABLE_CSV, report.CART_TABLE_FIELDS, cart_table_gap())
     episodes = calibration_rows() + (sweep_rows() if args.sweep else [])
     report.write_csv(args.out / report.EPISODES_CSV, report.EPISODE_FIELDS, episodes)
-    command = "python -m bench.profile_gap" + (" --sweep" if args.sweep else "")
-    source = {"started": time.strftime("%Y-%m-%dT%H:%M:%S%z", time.localtime(started)),
-              "wall_s": round(time.monotonic() - t0, 1),
-              "load_before": [round(x, 2) for x in before],
-              "load_after": [round(x, 2) for x in os.getloadavg()],
-              "machine": machine(), "git_commit": git_commit(), "command": command}
-    (args.out / report.SOURCE_JSON).write_text(json.dumps(source, indent=1, sort_keys=True) + "\n")
+    source = measurement.write(args.out / report.SOURCE_JSON)
     parts = ["cart-table", "calibration"] + (["sweep", "disagreements"] if args.sweep else [])
     for part in parts:
         print(f"\n## {part}", *report.lines(args.out, part), sep="\n")
-    print(f"\n{report.source_line(source)}\n(data in {args.out}: make publish adds it to the ledger)")
+    print(f"\n{provenance.sentence(source)}\n(data in {args.out}: make publish adds it to the ledger)")
     return 0
 
 

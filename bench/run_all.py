@@ -14,12 +14,10 @@ import contextlib
 import importlib
 import io
 import json
-import os
 import sys
-import time
 from pathlib import Path
 
-from client.run_dir import git_commit, machine
+from reproduction.core import provenance
 
 BENCHES = ["bench.bench_startup", "bench.bench_forkserver", "bench.bench_session_run",
            "bench.bench_checkpoint",
@@ -50,7 +48,7 @@ def run_one(name: str, record: Path | None) -> None:
         print(f"\n== {name}: not available ({exc}) ==")
         return
     tee = _Tee(sys.stdout)
-    before, t0, started = os.getloadavg(), time.monotonic(), time.time()
+    measurement = provenance.Measurement(f"python -m {name}")
     argv, sys.argv = sys.argv, [name]        # each benchmark with its own defaults
     try:
         with contextlib.redirect_stdout(tee):
@@ -63,12 +61,7 @@ def run_one(name: str, record: Path | None) -> None:
     record.mkdir(parents=True, exist_ok=True)
     path = record / RECORD
     runs = json.loads(path.read_text()) if path.exists() else {}
-    runs[short] = {"started": time.strftime("%Y-%m-%dT%H:%M:%S%z", time.localtime(started)),
-                   "started_unix": round(started, 3), "wall_s": round(time.monotonic() - t0, 1),
-                   "load_before": [round(x, 2) for x in before],
-                   "load_after": [round(x, 2) for x in os.getloadavg()],
-                   "machine": machine(), "git_commit": git_commit(),
-                   "command": f"python -m {name}", "output": tee.kept.getvalue()}
+    runs[short] = {**measurement.record(), "output": tee.kept.getvalue()}
     path.write_text(json.dumps(runs, indent=1, sort_keys=True) + "\n")
 
 

@@ -10,6 +10,7 @@ Tolerances:
 """
 from __future__ import annotations
 
+import json
 import math
 
 import numpy as np
@@ -373,6 +374,13 @@ def test_engine_gap_smoke(tmp_path):
     report = (tmp_path / "smoke" / "engine-gap.md").read_text()
     assert "The engines agree on every fall." in report
     assert "| locked | 4 | 2 | 2 | 4/4 |" in report
+    # the record of how it was measured, and the docs' tables drawn again from the data alone
+    record = json.loads((tmp_path / "smoke" / "engine-gap.json").read_text())
+    assert record["command"].startswith("python -m reproduction engine-gap --scale smoke")
+    assert record["machine"]["cores"] >= 1 and record["wall_s"] > 0
+    assert engine_gap.docs_lines(tmp_path / "smoke", "summary") == [
+        line for line in report.splitlines() if line.startswith("|")]
+    assert engine_gap.docs_lines(tmp_path / "smoke", "source")[0].startswith("Measured ")
 
 
 def test_scene_perturbations_change_the_robot_and_are_reported(sim, server):

@@ -17,6 +17,7 @@ import json
 import statistics
 from pathlib import Path
 
+from ..core import provenance
 from .tables import markdown_table
 
 PROFILES = ("project", "vrep")
@@ -49,15 +50,6 @@ def _fallen(r: dict) -> bool:
 
 def _fate(r: dict) -> str:
     return f"falls at {float(r['fall_time_s']):.2f} s" if _fallen(r) else "stands"
-
-
-def source_line(source: dict) -> str:
-    """Who measured it: command, commit, machine, load, wall time."""
-    m = source["machine"]
-    return (f"Measured {source['started'][:16].replace('T', ' ')} by `{source['command']}` at "
-            f"commit {str(source['git_commit'])[:7]}, on {m.get('cpu_id') or m['cpu']} "
-            f"({m['cores']} cores), load average {source['load_before'][0]:.1f} before and "
-            f"{source['load_after'][0]:.1f} after, in {source['wall_s']:.0f} s.")
 
 
 def cart_table_lines(rows: list[dict]) -> list[str]:
@@ -153,7 +145,7 @@ def lines(root: Path, part: str) -> list[str]:
     """One part of the report from the files under ``root`` (a results root or the ledger)."""
     if part == "source":
         path = root / SOURCE_JSON
-        return [source_line(json.loads(path.read_text()))] if path.exists() else [_missing()]
+        return [provenance.sentence(json.loads(path.read_text()))] if path.exists() else [_missing()]
     if part not in PARTS:
         raise ValueError(f"unknown profile-gap part {part!r}; known: source, {', '.join(PARTS)}")
     name, render = PARTS[part]

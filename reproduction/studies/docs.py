@@ -38,6 +38,8 @@ Generators:
 - ``fall-probability``: the ledger's sweep, per strategy, and the abstract's claim on it;
 - ``profile-gap part=source|cart-table|calibration|sweep|disagreements``: what the vrep physics
   profile does to the scenes, from ``python -m bench.profile_gap --sweep``'s data (issue 27);
+- ``engine-gap part=source|summary|disagreements``: the same impacts on pybullet and MuJoCo
+  (``python -m reproduction engine-gap``'s data);
 - ``crosscheck tasks=biped,cart-table-2``: the Stable-Baselines3 grid on those tasks as far as
   the ledger holds it (how much is in, final scores beside ours, verdicts).
 """
@@ -60,11 +62,11 @@ import yaml
 from client.run_dir import MANIFEST
 
 from ..core import ledger as ledger_core
-from ..core import reference, runs
+from ..core import provenance, reference, runs
 from ..core.runs import LEDGER, REPO
 from ..report import diff, profile_gap, stats
 from ..report.tables import markdown_table
-from . import crosscheck, fall_probability, numerals, protocol
+from . import crosscheck, engine_gap, fall_probability, numerals, protocol
 from .figure_targets import SCORE_FIGURES, TARGETS
 
 DOCUMENTS = ("README.md", "docs/*.md", "ledger/README.md")
@@ -163,13 +165,8 @@ def _bench(ledger: Path, name: str) -> list[str]:
     if newest is None:
         return [f"(no run of `python -m bench.{name}` in the ledger yet: `make bench "
                 f"BENCHES={name}`, then `make publish`)"]
-    entry = newest
-    m = entry["machine"]
-    return [f"Measured {entry['started'][:16].replace('T', ' ')} by `{entry['command']}` at commit "
-            f"{str(entry['git_commit'])[:7]}, on {m.get('cpu_id') or m['cpu']} ({m['cores']} "
-            f"cores), load average {entry['load_before'][0]:.1f} before and "
-            f"{entry['load_after'][0]:.1f} after, in {entry['wall_s']:.0f} s:", "", "```",
-            *entry["output"].strip("\n").splitlines(), "```"]
+    return [provenance.sentence(newest, ":"), "", "```",
+            *newest["output"].strip("\n").splitlines(), "```"]
 
 
 def _verdict_changes(ledger: Path, against: str) -> list[str]:
@@ -334,6 +331,12 @@ def _profile_gap(ledger: Path, part: str) -> list[str]:
         raise protocol.BadArguments(str(exc)) from None
 
 
+def _engine_gap(ledger: Path, part: str) -> list[str]:
+    """One part of the engine-gap study from its data in the ledger: ``source``, ``summary``,
+    ``disagreements``."""
+    return engine_gap.docs_lines(ledger, part)
+
+
 GENERATORS: dict[str, Callable[..., list[str]]] = {"verdicts": _verdicts,
                                                    "verdict-changes": _verdict_changes,
                                                    "physics-flips": _physics_flips,
@@ -346,7 +349,8 @@ GENERATORS: dict[str, Callable[..., list[str]]] = {"verdicts": _verdicts,
                                                    "recheck": _recheck,
                                                    "fall-summary": _fall_summary,
                                                    "fall-probability": _fall_probability,
-                                                   "profile-gap": _profile_gap}
+                                                   "profile-gap": _profile_gap,
+                                                   "engine-gap": _engine_gap}
 
 
 # Pictures the docs show that the ledger draws: docs/img/<name>, drawn by `python -m reproduction

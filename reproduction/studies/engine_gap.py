@@ -15,14 +15,15 @@ from __future__ import annotations
 
 import argparse
 import csv
+import json
 import statistics
 import sys
-import time
 from pathlib import Path
 
 from client.envs.biped import BipedEnv
 from client.rollout import run_episode
 
+from ..core import provenance
 from ..core.policies import controller
 from ..execute import executors
 from ..execute.interface import Executor
@@ -33,6 +34,39 @@ from .fall_probability import SLIDE_THRESHOLD_M, sweep
 STRATEGIES = ("locked", "model_zmp")
 FIELDS = ("engine", "strategy", "ball_mass", "release_angle_deg", "impact_momentum", "fallen",
           "fall_time_s", "peak_zmp_x_m", "max_foot_slide_m")
+DATA, SOURCE = "engine-gap.csv", "engine-gap.json"   # every episode; how it was measured
+
+
+def read_rows(path: Path) -> list[dict]:
+    """``engine-gap.csv`` back as the rows ``measure`` made (numbers as numbers)."""
+    with open(path, newline="") as f:
+        rows = list(csv.DictReader(f))
+    for r in rows:
+        for k in ("ball_mass", "release_angle_deg", "impact_momentum", "peak_zmp_x_m",
+                  "max_foot_slide_m"):
+            r[k] = float(r[k])
+        r["fallen"] = int(r["fallen"])
+        r["fall_time_s"] = float(r["fall_time_s"]) if r["fall_time_s"] else ""
+    return rows
+
+
+def docs_lines(root: Path, part: str) -> list[str]:
+    """A part of the report from the data under ``root`` (a results root or the ledger):
+    ``source`` (who measured it), ``summary`` or ``disagreements``."""
+    data, source = root / DATA, root / SOURCE
+    if not data.exists():
+        return ["(no engine-gap data in the ledger yet: `python -m reproduction engine-gap`, "
+                "then `make publish`)"]
+    rows = read_rows(data)
+    engines = list(dict.fromkeys(r["engine"] for r in rows))
+    if part == "source":
+        return [provenance.sentence(json.loads(source.read_text())) if source.exists()
+                else "(made before the measurement's record was kept: no machine or load)"]
+    if len(engines) != 2 or part not in ("summary", "disagreements"):
+        raise protocol.BadArguments(f"engine-gap: part {part!r} of {len(engines)} engines; "
+                                    "known parts: source, summary, disagreements")
+    render = summary_lines if part == "summary" else disagreement_lines
+    return render(rows, *engines)
 
 
 def episode_row(env: BipedEnv, strategy: str, mass: float, angle: float) -> dict:
@@ -117,9 +151,10 @@ def disagreement_lines(rows: list[dict], a: str, b: str) -> list[str]:
 
 
 def write_report(rows: list[dict], out: Path, engines: list[str], smoke: bool,
-                 wall_s: float) -> Path:
+                 measurement: provenance.Measurement) -> Path:
     out.mkdir(parents=True, exist_ok=True)
-    with open(out / "engine-gap.csv", "w", newline="") as f:
+    wall_s = measurement.write(out / SOURCE)["wall_s"]
+    with open(out / DATA, "w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=FIELDS)
         w.writeheader()
         w.writerows(rows)
@@ -150,9 +185,10 @@ def _main(args: argparse.Namespace) -> int:
     if len(engines) != 2:
         raise protocol.BadArguments("--engines takes two engines, e.g. pybullet,mujoco")
     smoke = args.scale == "smoke"
-    t0 = time.monotonic()
+    measurement = provenance.Measurement(f"python -m reproduction engine-gap --scale {args.scale} "
+                                         f"--engines {args.engines}")
     rows = measure(engines, sweep(smoke), protocol.executor(args))
-    path = write_report(rows, protocol.output_root(args), engines, smoke, time.monotonic() - t0)
+    path = write_report(rows, protocol.output_root(args), engines, smoke, measurement)
     print(path.read_text())
     return 0
 

@@ -37,7 +37,7 @@ from . import protocol
 
 # Report data at the top of a scale root (and of an ablation's or the verdict map's).
 DATA_FILES = ("baseline-episodes.csv", "figure-*.csv", "fall-probability.csv", "transfer.csv",
-              "engine-gap.csv", "verdict-map*.csv", "ablation-*.csv", "pendulum-check*.csv",
+              "engine-gap.csv", "engine-gap.json", "verdict-map*.csv", "ablation-*.csv", "pendulum-check*.csv",
               "recheck.csv", "bench-record.json", "profile-gap*.csv", "profile-gap.json")
 INDEX = "INDEX.md"
 
