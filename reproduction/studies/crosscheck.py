@@ -650,6 +650,48 @@ def _row(name: str, e: dict, s: Any) -> list[object]:
             f"{np.mean(e['last_len']):.0f}", f"{np.mean(e['wall']):.0f}"]
 
 
+def _seeds_on_disk(root: Path, task: str, algo: str) -> list[int]:
+    return sorted(int(d.name[4:]) for d in (root / "runs" / task / algo).glob("seed*")
+                  if d.name[4:].isdigit())
+
+
+def saturation_lines(source: Path, task: str = "biped") -> list[str]:
+    """Every DDPG-family run of ``task`` that ``source`` holds (ours at every seed on disk, not
+    only the figure's; SB3's DDPG and TD3 in both configurations): per run, its final score and
+    the mean length of its last episodes, then the cross-check's rule on SB3's DDPG with Table 1's
+    values against ours at all those seeds. On the biped every one of these actors ends pinned at
+    one bound of the waist's velocity, and which bound it is decides the episode's length."""
+    root, ours_root = crosscheck_root("paper", source), runs.scale_root("paper", source)
+    episodes, max_steps, _ = budget(task, "ddpg")
+    agents = [("ours: DDPG", ours_root, "ddpg")] + [
+        (display_label(algo, config), root, run_label(algo, config))
+        for algo in ("ddpg", "td3") for config in CONFIGS]
+    table, found = [], {}
+    for name, where, label in agents:
+        seeds = _seeds_on_disk(where, task, label)
+        e = _finals(where, [runs.RunSpec(task, label, seed, episodes, max_steps) for seed in seeds])
+        e = e.get((task, label))
+        if e is None:
+            continue
+        found[label] = e
+        table.append([name, len(e["seeds"]), ", ".join(
+            f"{seed}: {final:.0f} ({length:.0f})"
+            for seed, final, length in zip(e["seeds"], e["finals"], e["last_len"]))])
+    if not table:
+        return ["(no DDPG-family runs of this task in the ledger)"]
+    lines = markdown_table(["agent", "runs", "seed: final score (mean length of the last 10 % of "
+                            "episodes, steps)"], table)
+    sb3, ours = found.get(run_label("ddpg", "table1")), found.get("ddpg")
+    if sb3 and ours:
+        with reference.read_only_cache(ours_root, root) as cache:
+            base = {role: score for role, (_, score) in
+                    baseline_scores(task, max_steps, cache).items()}
+        lines += ["", "- At every seed of ours in the ledger (" + str(len(ours["seeds"])) + "): " +
+                  _verdict(_summ(sb3), _summ(ours), True, display_label("ddpg", "table1"), "DDPG",
+                           base)]
+    return lines
+
+
 # ----------------------------------------------------------------------------- CLI
 
 def parse_args(argv: list[str] | None) -> argparse.Namespace:

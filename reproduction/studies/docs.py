@@ -38,6 +38,9 @@ Generators:
 - ``fall-probability``: the ledger's sweep, per strategy, and the abstract's claim on it;
 - ``profile-gap part=source|cart-table|calibration|sweep|disagreements``: what the vrep physics
   profile does to the scenes, from ``python -m bench.profile_gap --sweep``'s data (issue 27);
+- ``crosscheck-saturation task=biped``: every DDPG-family run of the task in the ledger, ours
+  at every seed there: final score and final episodes' length per run, and the rule on all of
+  them;
 - ``engine-gap part=source|summary|disagreements``: the same impacts on pybullet and MuJoCo
   (``python -m reproduction engine-gap``'s data);
 - ``crosscheck tasks=biped,cart-table-2``: the Stable-Baselines3 grid on those tasks as far as
@@ -134,19 +137,21 @@ def _physics_flips(ledger: Path, figures: str, physics: str) -> list[str]:
 def _physics_wall_times(ledger: Path, group: str, physics: str) -> list[str]:
     """Per task and algorithm of the figure group, the mean training wall time per run of the
     ledger's runs under the default profile and under ``physics`` (run.json's
-    total_wall_time_s), and their ratio."""
+    total_wall_time_s), over the seeds both profiles have (a seed run under one only is no
+    comparison), and their ratio."""
     rows = []
     for task in runs.group_tasks(group):
         for algo in runs.group_algos(group):
-            times = []
+            walls = []
             for profile in (runs.DEFAULT_PHYSICS, physics):
                 root = runs.scale_root("paper", ledger, physics=profile)
-                walls = [float(json.loads(m.read_text()).get("total_wall_time_s") or 0)
-                         for m in sorted((root / "runs" / task / algo).glob(f"seed*/{MANIFEST}"))]
-                times.append((len(walls), sum(walls) / len(walls) if walls else None))
-            (n0, t0), (n1, t1) = times
+                walls.append({m.parent.name: float(json.loads(m.read_text()).get("total_wall_time_s") or 0)
+                              for m in sorted((root / "runs" / task / algo).glob(f"seed*/{MANIFEST}"))})
+            seeds = sorted(set(walls[0]) & set(walls[1]))
+            n = len(seeds)
+            t0, t1 = (sum(w[s] for s in seeds) / n if n else None for w in walls)
             rows.append([task, runs.ALGO_LABELS.get(algo, algo),
-                         f"{t0:.0f} ({n0})" if t0 else "–", f"{t1:.0f} ({n1})" if t1 else "–",
+                         f"{t0:.0f} ({n})" if t0 else "–", f"{t1:.0f} ({n})" if t1 else "–",
                          f"{t1 / t0:.2f}" if t0 and t1 else "–"])
     return markdown_table(["task", "algorithm", f"{runs.DEFAULT_PHYSICS}: s per run (runs)",
                            f"{physics}: s per run (runs)", f"{physics} / {runs.DEFAULT_PHYSICS}"],
@@ -331,6 +336,11 @@ def _profile_gap(ledger: Path, part: str) -> list[str]:
         raise protocol.BadArguments(str(exc)) from None
 
 
+def _crosscheck_saturation(ledger: Path, task: str) -> list[str]:
+    """The DDPG-family runs of ``task`` in the ledger, run by run (``crosscheck.saturation_lines``)."""
+    return crosscheck.saturation_lines(ledger, task)
+
+
 def _engine_gap(ledger: Path, part: str) -> list[str]:
     """One part of the engine-gap study from its data in the ledger: ``source``, ``summary``,
     ``disagreements``."""
@@ -350,7 +360,8 @@ GENERATORS: dict[str, Callable[..., list[str]]] = {"verdicts": _verdicts,
                                                    "fall-summary": _fall_summary,
                                                    "fall-probability": _fall_probability,
                                                    "profile-gap": _profile_gap,
-                                                   "engine-gap": _engine_gap}
+                                                   "engine-gap": _engine_gap,
+                                                   "crosscheck-saturation": _crosscheck_saturation}
 
 
 # Pictures the docs show that the ledger draws: docs/img/<name>, drawn by `python -m reproduction
