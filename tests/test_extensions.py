@@ -55,6 +55,11 @@ def test_ablation_smoke_trains_variants_and_reports_the_saturation_probe(tmp_pat
     assert set(table["variant"]) == {"table1", "critic-l2"}
     assert table["probe_steps"].between(1, 300).all()
     assert table["probe_saturated"].between(0.0, 1.0).all()
+    # the docs' table is drawn again from the CSV alone (what the ledger keeps), row for row
+    from reproduction.studies import ablation
+    drawn = ablation.docs_lines(tmp_path / "smoke", "ddpg-biped")
+    assert drawn[0].startswith("2 of the study's ")
+    assert [l for l in drawn if l.startswith("|")] == [l for l in md.splitlines() if l.startswith("|")]
     run = json.loads((tmp_path / "ablation" / "ddpg-biped" / "critic-l2" / "smoke" / "runs" /
                       "biped" / "ddpg" / "seed1" / "run.json").read_text())
     assert run["hyperparameters"]["params"]["critic_l2"]["value"] == 0.01

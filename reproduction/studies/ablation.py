@@ -193,16 +193,19 @@ def _change_text(v: Variant) -> str:
                      + [f"env {option}" for option in v.env]) or "none"
 
 
-def report(study_name: str, table: pd.DataFrame, out: Path, header: list[str]) -> Path:
-    study = STUDIES[study_name]
-    md = [f"# Ablation {study_name}: {study.algo} on {study.task}, one change at a time", ""]
-    md += [f"- {h}" for h in header]
-    md += ["", f"Final score: mean of a run's last {stats.FINAL_FRACTION:.0%} of episodes (at least "
-           "one), IQM over runs "
-           f"[95 % bootstrap CI]. Stays up: ≥ {extensions.STAND_MIN} of the last "
-           f"{extensions.LAST_STAND} episodes ran the full length. Probe: the final policy without "
-           f"exploration on the training ball, one episode: steps stood, and the fraction of its "
-           f"steps with the action within {100 * (1 - SATURATED):.0f} % of a bound (saturated).", ""]
+def method_lines() -> list[str]:
+    """What the table's columns mean."""
+    return [f"Final score: mean of a run's last {stats.FINAL_FRACTION:.0%} of episodes (at least "
+            "one), IQM over runs "
+            f"[95 % bootstrap CI]. Stays up: ≥ {extensions.STAND_MIN} of the last "
+            f"{extensions.LAST_STAND} episodes ran the full length. Probe: the final policy without "
+            f"exploration on the training ball, one episode: steps stood, the fraction of its "
+            f"steps with the action within {100 * (1 - SATURATED):.0f} % of a bound (saturated), "
+            "and the sign of its mean action (+: the upper bound of the waist's velocity, −: the lower)."]
+
+
+def table_lines(table: pd.DataFrame) -> list[str]:
+    """One row per variant, from the per-run table ``evaluate`` makes (or its CSV, read back)."""
     cells = []
     for name, t in table.groupby("variant", sort=False):
         t = t.sort_values("seed")
@@ -210,10 +213,34 @@ def report(study_name: str, table: pd.DataFrame, out: Path, header: list[str]) -
         cells.append([name, t["change"].iloc[0], f"{int(t['stays_up'].sum())} of {len(t)}",
                       s.format(), ", ".join(map(str, t["full_length_last"])),
                       ", ".join(str(int(x)) for x in t["probe_steps"]),
-                      ", ".join(f"{x:.2f}" for x in t["probe_saturated"])])
-    md += markdown_table(["variant", "change", "runs that stay up", "final score",
-                          "full-length of last 20, per run", "probe: steps, per run",
-                          "probe: saturated, per run"], cells)
+                      ", ".join(f"{x:.2f}" for x in t["probe_saturated"]),
+                      ", ".join("+" if x > 0 else "−" for x in t["probe_mean_action"])])
+    return markdown_table(["variant", "change", "runs that stay up", "final score",
+                           "full-length of last 20, per run", "probe: steps, per run",
+                           "probe: saturated, per run", "probe: mean action's sign, per run"],
+                          cells)
+
+
+def docs_lines(source: Path, study_name: str) -> list[str]:
+    """The ablation's table from ``ablation-<study>.csv`` under ``source`` (a results root or
+    the ledger), and how many of its runs that holds."""
+    path = source / f"ablation-{study_name}.csv"
+    if not path.exists():
+        return [f"(no ablation {study_name} in the ledger yet: `python -m reproduction ablation "
+                f"{study_name}`, then `make publish`)"]
+    table = pd.read_csv(path)
+    study = STUDIES[study_name]
+    total = len(study.variants) * len(study.seeds)
+    return [f"{len(table)} of the study's {total} runs (seeds "
+            f"{', '.join(map(str, sorted(set(table['seed']))))}). " + method_lines()[0], "",
+            *table_lines(table)]
+
+
+def report(study_name: str, table: pd.DataFrame, out: Path, header: list[str]) -> Path:
+    study = STUDIES[study_name]
+    md = [f"# Ablation {study_name}: {study.algo} on {study.task}, one change at a time", ""]
+    md += [f"- {h}" for h in header]
+    md += ["", *method_lines(), "", *table_lines(table)]
     out.mkdir(parents=True, exist_ok=True)
     path = out / f"ablation-{study_name}.md"
     path.write_text("\n".join(md) + "\n")

@@ -41,6 +41,7 @@ Generators:
 - ``crosscheck-saturation task=biped``: every DDPG-family run of the task in the ledger, ours
   at every seed there: final score and final episodes' length per run, and the rule on all of
   them;
+- ``ablation study=ddpg-biped``: an ablation's table (one change at a time) from its per-run data;
 - ``engine-gap part=source|summary|disagreements``: the same impacts on pybullet and MuJoCo
   (``python -m reproduction engine-gap``'s data);
 - ``crosscheck tasks=biped,cart-table-2``: the Stable-Baselines3 grid on those tasks as far as
@@ -69,7 +70,7 @@ from ..core import provenance, reference, runs
 from ..core.runs import LEDGER, REPO
 from ..report import diff, profile_gap, stats
 from ..report.tables import markdown_table
-from . import crosscheck, engine_gap, fall_probability, numerals, protocol
+from . import ablation, crosscheck, engine_gap, fall_probability, numerals, protocol
 from .figure_targets import SCORE_FIGURES, TARGETS
 
 DOCUMENTS = ("README.md", "docs/*.md", "ledger/README.md")
@@ -341,6 +342,11 @@ def _crosscheck_saturation(ledger: Path, task: str) -> list[str]:
     return crosscheck.saturation_lines(ledger, task)
 
 
+def _ablation(ledger: Path, study: str) -> list[str]:
+    """An ablation's table from its per-run data in the ledger (``ablation.docs_lines``)."""
+    return ablation.docs_lines(ledger, study)
+
+
 def _engine_gap(ledger: Path, part: str) -> list[str]:
     """One part of the engine-gap study from its data in the ledger: ``source``, ``summary``,
     ``disagreements``."""
@@ -361,7 +367,8 @@ GENERATORS: dict[str, Callable[..., list[str]]] = {"verdicts": _verdicts,
                                                    "fall-probability": _fall_probability,
                                                    "profile-gap": _profile_gap,
                                                    "engine-gap": _engine_gap,
-                                                   "crosscheck-saturation": _crosscheck_saturation}
+                                                   "crosscheck-saturation": _crosscheck_saturation,
+                                                   "ablation": _ablation}
 
 
 # Pictures the docs show that the ledger draws: docs/img/<name>, drawn by `python -m reproduction
