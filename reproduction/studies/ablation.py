@@ -201,7 +201,8 @@ def method_lines() -> list[str]:
             f"{extensions.LAST_STAND} episodes ran the full length. Probe: the final policy without "
             f"exploration on the training ball, one episode: steps stood, the fraction of its "
             f"steps with the action within {100 * (1 - SATURATED):.0f} % of a bound (saturated), "
-            "and the sign of its mean action (+: the upper bound of the waist's velocity, −: the lower)."]
+            "and its mean action (rad/s: at a bound of the waist's velocity when it is pinned there, "
+            "near zero when it alternates between them)."]
 
 
 def table_lines(table: pd.DataFrame) -> list[str]:
@@ -214,10 +215,10 @@ def table_lines(table: pd.DataFrame) -> list[str]:
                       s.format(), ", ".join(map(str, t["full_length_last"])),
                       ", ".join(str(int(x)) for x in t["probe_steps"]),
                       ", ".join(f"{x:.2f}" for x in t["probe_saturated"]),
-                      ", ".join("+" if x > 0 else "−" for x in t["probe_mean_action"])])
+                      ", ".join(f"{x:+.2f}" for x in t["probe_mean_action"])])
     return markdown_table(["variant", "change", "runs that stay up", "final score",
                            "full-length of last 20, per run", "probe: steps, per run",
-                           "probe: saturated, per run", "probe: mean action's sign, per run"],
+                           "probe: saturated, per run", "probe: mean action, per run"],
                           cells)
 
 
