@@ -41,6 +41,8 @@ Generators:
 - ``crosscheck-saturation task=biped``: every DDPG-family run of the task in the ledger, ours
   at every seed there: final score and final episodes' length per run, and the rule on all of
   them;
+- ``extension group=biped-extended``: an extension figure's report table (SAC beside the
+  paper's algorithms), from the ledger's runs of the group;
 - ``ablation study=ddpg-biped``: an ablation's table (one change at a time) from its per-run data;
 - ``engine-gap part=source|summary|disagreements``: the same impacts on pybullet and MuJoCo
   (``python -m reproduction engine-gap``'s data);
@@ -70,7 +72,8 @@ from ..core import provenance, reference, runs
 from ..core.runs import LEDGER, REPO
 from ..report import diff, profile_gap, stats
 from ..report.tables import markdown_table
-from . import ablation, crosscheck, engine_gap, fall_probability, numerals, protocol
+from . import (ablation, crosscheck, engine_gap, extensions, fall_probability, numerals,
+               protocol)
 from .figure_targets import SCORE_FIGURES, TARGETS
 
 DOCUMENTS = ("README.md", "docs/*.md", "ledger/README.md")
@@ -342,6 +345,22 @@ def _crosscheck_saturation(ledger: Path, task: str) -> list[str]:
     return crosscheck.saturation_lines(ledger, task)
 
 
+def _extension(ledger: Path, group: str) -> list[str]:
+    """An extension figure's report table (SAC beside the paper's algorithms) from the ledger's
+    runs of the group, with how many of its runs the ledger holds."""
+    specs = runs.specs(group, "paper")
+    try:
+        df = runs.load_episodes(ledger, specs)
+    except FileNotFoundError:
+        return [f"(no runs of {group} in the ledger yet)"]
+    with reference.read_only_cache(ledger) as cache:
+        baselines, _ = reference.baseline_episodes(cache, specs, progress=lambda _m: None)
+    held = df[["task", "algorithm", "seed"]].drop_duplicates()
+    lines = [f"The ledger holds {len(held)} of the group's {len(specs)} runs.", ""]
+    return lines + [line.replace("## ", "#### ", 1) if line.startswith("## ") else line
+                    for line in extensions.task_lines(extensions.run_rows(df), baselines)]
+
+
 def _ablation(ledger: Path, study: str) -> list[str]:
     """An ablation's table from its per-run data in the ledger (``ablation.docs_lines``)."""
     return ablation.docs_lines(ledger, study)
@@ -368,7 +387,8 @@ GENERATORS: dict[str, Callable[..., list[str]]] = {"verdicts": _verdicts,
                                                    "profile-gap": _profile_gap,
                                                    "engine-gap": _engine_gap,
                                                    "crosscheck-saturation": _crosscheck_saturation,
-                                                   "ablation": _ablation}
+                                                   "ablation": _ablation,
+                                                   "extension": _extension}
 
 
 # Pictures the docs show that the ledger draws: docs/img/<name>, drawn by `python -m reproduction

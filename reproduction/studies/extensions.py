@@ -41,22 +41,12 @@ def run_rows(df: pd.DataFrame) -> pd.DataFrame:
     return pd.DataFrame(out)
 
 
-def write_report(name: str, df: pd.DataFrame, out_dir: Path, header: list[str],
-                 baselines: pd.DataFrame | None) -> Path:
-    rows = run_rows(df)
+def task_lines(rows: pd.DataFrame, baselines: pd.DataFrame | None) -> list[str]:
+    """Per task of ``rows`` (``run_rows``): the baselines, then per algorithm its final score,
+    normalised score, per-run finals, full-length episodes and the runs that stay up."""
     floor = reference.lines(baselines, "do-nothing")
     ceiling = reference.lines(baselines, "classical")
-    md = [f"# {name}: an extension beyond the paper", "",
-          "SAC (Haarnoja et al. 2018, automatic entropy tuning; `client/algorithms/sac.py`, values "
-          "in `hyperparams/*/sac.yaml`) beside the paper's algorithms on the same tasks, seeds and "
-          "episode budgets. The paper makes no claim about SAC: no verdicts here, only what each "
-          "algorithm reached.", ""]
-    md += [f"- {h}" for h in header]
-    md += ["", f"Final score = mean of a run's last {stats.FINAL_FRACTION:.0%} of episodes (at least "
-           "one); IQM over runs "
-           "[95 % bootstrap CI]. Normalised = (final − do-nothing) / (classical − do-nothing). "
-           f"Full-length = episodes among the last {LAST_STAND} that ran to the episode cap; a run "
-           f"stays up when ≥ {STAND_MIN} of {LAST_STAND} do.", ""]
+    md: list[str] = []
     for task, t in rows.groupby("task", sort=False):
         lo, hi = floor.get(task), ceiling.get(task)
         md += [f"## {TASK_LABELS.get(task, task)}", ""]
@@ -77,6 +67,24 @@ def write_report(name: str, df: pd.DataFrame, out_dir: Path, header: list[str],
         md += markdown_table(["algorithm", "final score", "normalised", "per run",
                               "full-length, last 20, per run", "runs that stay up"], table)
         md.append("")
+    return md
+
+
+def write_report(name: str, df: pd.DataFrame, out_dir: Path, header: list[str],
+                 baselines: pd.DataFrame | None) -> Path:
+    rows = run_rows(df)
+    md = [f"# {name}: an extension beyond the paper", "",
+          "SAC (Haarnoja et al. 2018, automatic entropy tuning; `client/algorithms/sac.py`, values "
+          "in `hyperparams/*/sac.yaml`) beside the paper's algorithms on the same tasks, seeds and "
+          "episode budgets. The paper makes no claim about SAC: no verdicts here, only what each "
+          "algorithm reached.", ""]
+    md += [f"- {h}" for h in header]
+    md += ["", f"Final score = mean of a run's last {stats.FINAL_FRACTION:.0%} of episodes (at least "
+           "one); IQM over runs "
+           "[95 % bootstrap CI]. Normalised = (final − do-nothing) / (classical − do-nothing). "
+           f"Full-length = episodes among the last {LAST_STAND} that ran to the episode cap; a run "
+           f"stays up when ≥ {STAND_MIN} of {LAST_STAND} do.", ""]
+    md += task_lines(rows, baselines)
     out = Path(out_dir) / f"{name}.md"
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text("\n".join(md) + "\n")
