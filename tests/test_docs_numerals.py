@@ -55,16 +55,23 @@ def test_an_unconverted_document_may_only_lose_numbers(tmp_path):
     assert not problems and "lower it there" in notes[0]
 
 
-def test_a_picture_is_followed_to_the_table_it_was_drawn_from(tmp_path):
+def test_a_picture_is_followed_to_the_tables_it_was_drawn_from(tmp_path):
     (tmp_path / "docs" / "img").mkdir(parents=True)
     png = tmp_path / "docs" / "img" / "figure-9.png"
     png.write_bytes(b"picture")
     from reproduction.core.ledger import file_sha256
-    drawn = {"figure-9.png": {"sha256": file_sha256(png), "table": "figure-9.csv",
-                              "table_sha256": "abc"}}
+    drawn = {"figure-9.png": {"sha256": file_sha256(png),
+                              "tables": {"figure-9.csv": "abc", "figure-9-overlay.csv": "ghi"}}}
     (tmp_path / docs.PICTURES_FILE).write_text(__import__("json").dumps(drawn))
     assert docs.picture_problems(drawn, tmp_path) == []
-    assert "no longer gives" in docs.picture_problems(
-        {"figure-9.png": dict(drawn["figure-9.png"], table_sha256="def")}, tmp_path)[0]
+    other = {"figure-9.csv": "def", "figure-9-overlay.csv": "ghi"}
+    assert "figure-9.csv the ledger no longer gives" in docs.picture_problems(
+        {"figure-9.png": dict(drawn["figure-9.png"], tables=other)}, tmp_path)[0]
+    # the overlaid SB3 curves are data of the picture too: one more, or one fewer, is a change
+    overlay = {"figure-9.csv": "abc", "figure-9-overlay.csv": "jkl"}
+    assert "figure-9-overlay.csv" in docs.picture_problems(
+        {"figure-9.png": dict(drawn["figure-9.png"], tables=overlay)}, tmp_path)[0]
+    assert "figure-9-overlay.csv" in docs.picture_problems(
+        {"figure-9.png": dict(drawn["figure-9.png"], tables={"figure-9.csv": "abc"})}, tmp_path)[0]
     png.write_bytes(b"another picture")
     assert "not the picture make docs drew" in docs.picture_problems(drawn, tmp_path)[0]

@@ -63,14 +63,17 @@ def _reference(ax, ref: dict | None, task: str, color: str, label: str | None,
 
 def _crosscheck(ax, others: pd.DataFrame | None, task: str | None, upto: int,
                 prefix: str = "sb3-", algo: str | None = None, col: str = "running_score",
-                legend: bool = False) -> None:
+                legend: bool = False) -> list[pd.DataFrame]:
     """Stable-Baselines3's curves on our env (``reproduction.studies.crosscheck``), thin grey, mean over
     its runs: in the panel of the algorithm of the same name (``algo``), or all of them. Only
     its first ``upto`` episodes (the panel's own runs' count): it counts a step budget, so where
     its episodes are short it has several times ours, and drawn whole they would squeeze the
-    paper's curves into a corner (its whole runs: ``results/crosscheck.md``)."""
+    paper's curves into a corner (its whole runs: ``results/crosscheck.md``). Returns the curves
+    drawn (``panel``, ``sb3_agent``, ``column``, ``episode``, ``value``), for the figure's
+    overlay table."""
+    drawn: list[pd.DataFrame] = []
     if others is None or not len(others):
-        return
+        return drawn
     rows = others if task is None else others[others.task == task]
     rows = rows[rows.episode <= upto]
     styles = ("-", "--", ":", "-.")
@@ -81,14 +84,26 @@ def _crosscheck(ax, others: pd.DataFrame | None, task: str | None, upto: int,
         curve = runs.groupby("episode")[col].mean()
         ax.plot(curve.index, curve.values, color="0.45", lw=0.9, ls=styles[i % len(styles)],
                 label=f"SB3 {name}" if legend else None)
+        drawn.append(pd.DataFrame({"panel": f"{task or 'all'}/{algo or 'all'}", "sb3_agent": label,
+                                   "column": col, "episode": curve.index, "value": curve.values}))
+    return drawn
 
 
-def _save(fig, table: pd.DataFrame, out_dir: Path, name: str) -> Path:
+def _save(fig, table: pd.DataFrame, out_dir: Path, name: str,
+          overlay: list[pd.DataFrame] | None = None) -> Path:
+    """The figure's PNG and the table it was drawn from (``<name>.csv``); the grey
+    Stable-Baselines3 curves it drew, if any, in ``<name>-overlay.csv`` (so that a check of the
+    picture through its data sees them too)."""
     for ax in fig.axes:
         if ax.get_xlabel() == "Episode":  # episodes are counted, never fractional
             ax.xaxis.set_major_locator(MaxNLocator(integer=True))
     out_dir.mkdir(parents=True, exist_ok=True)
     table.to_csv(out_dir / f"{name}.csv", index=False)
+    overlay_csv = out_dir / f"{name}-overlay.csv"
+    if overlay:
+        pd.concat(overlay, ignore_index=True).to_csv(overlay_csv, index=False)
+    else:
+        overlay_csv.unlink(missing_ok=True)   # never one left from an earlier drawing
     fig.savefig(out_dir / f"{name}.png", bbox_inches="tight")
     plt.close(fig)
     return out_dir / f"{name}.png"
@@ -114,6 +129,7 @@ def figure_9(df: pd.DataFrame, out_dir: Path, ref: dict[str, float] | None = Non
     with plt.rc_context(STYLE):
         fig, axes = plt.subplots(rows, cols, figsize=(3 * cols, 2.6 * rows + (0.6 if rows == 1 else 0)),
                                  sharey=True, squeeze=False)
+        overlay: list[pd.DataFrame] = []
         for ax, algo in zip(axes.flat, algos):
             for task, color in TASK_COLORS.items():
                 t = table[(table.algorithm == algo) & (table.task == task)]
@@ -121,8 +137,8 @@ def figure_9(df: pd.DataFrame, out_dir: Path, ref: dict[str, float] | None = Non
                     _band(ax, t, "running_score", color, TASK_LABELS[task].split(" (")[0])
                 _reference(ax, ref, task, color, None)
                 _reference(ax, floor, task, color, None, dotted=True)
-                _crosscheck(ax, others, task, int(table[table.algorithm == algo].episode.max()),
-                            algo=algo)
+                overlay += _crosscheck(ax, others, task,
+                                       int(table[table.algorithm == algo].episode.max()), algo=algo)
             ax.set_title(ALGO_LABELS[algo])
             ax.set_xlabel("Episode")
         for ax in axes[:, 0]:
@@ -143,7 +159,7 @@ def figure_9(df: pd.DataFrame, out_dir: Path, ref: dict[str, float] | None = Non
             fig.suptitle("Extension beyond the paper: SAC beside the paper's DDPG")
         fig.legend(handles, labels, loc="lower center", ncol=4, frameon=False)
         fig.tight_layout(rect=(0, 0.06 * 2 / rows, 1, 1))
-        return _save(fig, _with_reference(table, ref, floor), Path(out_dir), name)
+        return _save(fig, _with_reference(table, ref, floor), Path(out_dir), name, overlay)
 
 
 def figure_10(df: pd.DataFrame, out_dir: Path, ref: dict[str, float] | None = None,
@@ -227,6 +243,7 @@ def figure_13(df: pd.DataFrame, out_dir: Path, ref: dict | None = None,
     table = band_table(df, ["algorithm"], ("score", "running_score"))
     with plt.rc_context(STYLE):
         fig, axes = plt.subplots(1, 2, figsize=(9, 3.4), sharey=True)
+        overlay: list[pd.DataFrame] = []
         for ax, col, title in zip(axes, ("score", "running_score"),
                                   ("(a) Score of each episode", "(b) Running score")):
             algos = FAMILIES["biped"].algorithms if name == "figure-13" else \
@@ -238,7 +255,8 @@ def figure_13(df: pd.DataFrame, out_dir: Path, ref: dict | None = None,
                     _band(ax, t, col, color, ALGO_LABELS[algo])
             for (policy, score), style in zip((ref or {}).items(), ((0, (2, 2)), (0, (6, 3)))):
                 ax.axhline(score, color="0.35", ls=style, lw=1.2, label=policy)
-            _crosscheck(ax, others, "biped", int(table.episode.max()), col=col, legend=True)
+            overlay += _crosscheck(ax, others, "biped", int(table.episode.max()), col=col,
+                                   legend=True)
             ax.set_title(title)
             ax.set_xlabel("Episode")
         axes[0].set_ylabel("Score (5 runs: mean, min–max)")
@@ -249,7 +267,7 @@ def figure_13(df: pd.DataFrame, out_dir: Path, ref: dict | None = None,
         fig.tight_layout(rect=(0, 0.02 + 0.06 * ((len(labels) + 3) // 4), 1, 1))
         table = table.assign(**{f"reference_{k.replace(' ', '_').replace('-', '_')}": v
                                 for k, v in (ref or {}).items()})
-        return _save(fig, table, Path(out_dir), name)
+        return _save(fig, table, Path(out_dir), name, overlay)
 
 
 def figure_14(df: pd.DataFrame, out_dir: Path) -> Path:

@@ -392,21 +392,22 @@ GENERATORS: dict[str, Callable[..., list[str]]] = {"verdicts": _verdicts,
 
 
 # Pictures the docs show that the ledger draws: docs/img/<name>, drawn by `python -m reproduction
-# <command> --from ledger` (which writes <name> and the table it is drawn from); PICTURES_FILE
-# records each picture's hash and that table's, so the check can follow a picture to its data
-# (PNG bytes vary with the font libraries, a table's do not).
-PICTURES = {"figure-9.png": ("figure-9", "figure-9.csv"),
-            "figure-13.png": ("figure-13", "figure-13.csv"),
-            "fall-probability.png": ("fall-probability", "fall-probability.csv")}
+# <command> --from ledger` (which writes <name> and the tables it is drawn from: the figure's own,
+# and the grey Stable-Baselines3 curves it overlays, when it draws any); PICTURES_FILE records each
+# picture's hash and its tables' hashes, so the check can follow a picture to its data (PNG bytes
+# vary with the font libraries, a table's do not).
+PICTURES = {"figure-9.png": ("figure-9", ("figure-9.csv", "figure-9-overlay.csv")),
+            "figure-13.png": ("figure-13", ("figure-13.csv", "figure-13-overlay.csv")),
+            "fall-probability.png": ("fall-probability", ("fall-probability.csv",))}
 IMG = "docs/img"
 PICTURES_FILE = "docs/img/pictures.json"
 
 
 def draw_pictures(ledger: Path, scratch: Path) -> dict[str, dict]:
     """Draw every picture of ``PICTURES`` from the ledger into ``scratch``; returns, per
-    picture, its hash and the hash of the table it was drawn from."""
+    picture, its hash and the hash of each table it was drawn from (that the drawing wrote)."""
     drawn = {}
-    for name, (command, table) in PICTURES.items():
+    for name, (command, tables) in PICTURES.items():
         done = subprocess.run([sys.executable, "-m", "reproduction", command, "--from", "ledger",
                                "--ledger", str(ledger), "--out", str(scratch)],
                               cwd=REPO, capture_output=True, text=True)
@@ -415,13 +416,15 @@ def draw_pictures(ledger: Path, scratch: Path) -> dict[str, dict]:
                                         f"{(done.stderr or done.stdout).strip()[-300:]}")
         drawn[name] = {"sha256": ledger_core.file_sha256(scratch / name),
                        "drawn_by": f"python -m reproduction {command} --from ledger",
-                       "table": table, "table_sha256": ledger_core.file_sha256(scratch / table)}
+                       "tables": {t: ledger_core.file_sha256(scratch / t) for t in tables
+                                  if (scratch / t).exists()}}
     return drawn
 
 
 def picture_problems(drawn: dict[str, dict], repo: Path = REPO) -> list[str]:
-    """Where a committed picture is not the one drawn from the ledger's data: its recorded table
-    differs from the one the ledger gives now, or the picture is not the one recorded."""
+    """Where a committed picture is not the one drawn from the ledger's data: a table it was
+    drawn from differs from the one the ledger gives now (or one came or went), or the picture
+    is not the one recorded."""
     path = repo / PICTURES_FILE
     recorded = json.loads(path.read_text()) if path.exists() else {}
     problems = []
@@ -430,8 +433,13 @@ def picture_problems(drawn: dict[str, dict], repo: Path = REPO) -> list[str]:
         png = repo / IMG / name
         if was is None or not png.exists():
             problems.append(f"{IMG}/{name}: not drawn by make docs")
-        elif was["table_sha256"] != now["table_sha256"]:
-            problems.append(f"{IMG}/{name}: drawn from a {now['table']} the ledger no longer gives")
+            continue
+        tables = was.get("tables", {})
+        changed = sorted(t for t in set(tables) | set(now["tables"])
+                         if tables.get(t) != now["tables"].get(t))
+        if changed:
+            problems.append(f"{IMG}/{name}: drawn from a {', '.join(changed)} the ledger no longer "
+                            "gives")
         elif ledger_core.file_sha256(png) != was["sha256"]:
             problems.append(f"{IMG}/{name}: not the picture make docs drew (its hash differs)")
     return problems
