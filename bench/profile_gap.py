@@ -22,7 +22,7 @@ and engines without the wire; the same numbers as over ZeroMQ), pybullet with
 The data go to ``<out>`` (default ``results/``) as ``profile-gap-cart-table.csv``,
 ``profile-gap.csv`` (every biped episode) and ``profile-gap.json`` (when, where, the command);
 ``make publish`` adds them to the ledger and ``make docs`` prints docs/engines.md's tables from
-there (``reproduction.report.profile_gap``), so a measurement is never typed.
+there (``reproduction.studies.profile_gap``), so a measurement is never typed.
 """
 from __future__ import annotations
 
@@ -38,7 +38,7 @@ from client.controllers import LockedWaist, ModelZmpController
 from client.envs.biped import BipedEnv
 from client.rollout import run_episode
 from reproduction.core import provenance
-from reproduction.report import profile_gap as report
+from reproduction.studies import profile_gap as report
 from reproduction.studies.fall_probability import ANGLES_DEG, MASSES_KG
 from sim_server.local import LocalClient
 

@@ -279,7 +279,7 @@ def test_profile_gap_data_publish_and_docs_tables(tmp_path):
     and not the controller under both profiles."""
     from bench import profile_gap
     from reproduction.__main__ import main as repro
-    from reproduction.report import profile_gap as report
+    from reproduction.studies import profile_gap as report
     from reproduction.studies.docs import generate
 
     results, ledger = tmp_path / "results", tmp_path / "ledger"

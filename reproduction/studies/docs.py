@@ -70,10 +70,10 @@ from client.run_dir import MANIFEST
 from ..core import ledger as ledger_core
 from ..core import provenance, reference, runs
 from ..core.runs import LEDGER, REPO
-from ..report import diff, profile_gap, stats
+from ..report import diff, stats
 from ..report.tables import markdown_table
 from . import (ablation, crosscheck, engine_gap, extensions, fall_probability, numerals,
-               protocol)
+               profile_gap, protocol)
 from .figure_targets import SCORE_FIGURES, TARGETS
 
 DOCUMENTS = ("README.md", "docs/*.md", "ledger/README.md")

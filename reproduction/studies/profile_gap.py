@@ -8,7 +8,9 @@ from the data ``python -m bench.profile_gap`` writes and ``make publish`` keeps 
   per profile and strategy;
 - ``profile-gap.json``: when, where and how they were measured.
 
-Rows are read from CSV, so every function here takes strings and converts them itself.
+Rows are read from CSV, so every function here takes strings and converts them itself. Not a
+command of the dispatcher: the measurement is a benchmark's (it runs the server in-process, which
+this package does not), the tables are the docs'.
 """
 from __future__ import annotations
 
@@ -18,11 +20,11 @@ import statistics
 from pathlib import Path
 
 from ..core import provenance
-from .tables import markdown_table
+from ..report.tables import markdown_table
+from .fall_probability import SLIDE_THRESHOLD_M
 
 PROFILES = ("project", "vrep")
 STRATEGIES = {"locked": "waist locked", "model_zmp": "model-ZMP controller"}
-SLIDE_M = 0.02  # the fall sweep's "feet planted" bound (reproduction.studies.fall_probability)
 CART_TABLE_CSV, EPISODES_CSV, SOURCE_JSON = ("profile-gap-cart-table.csv", "profile-gap.csv",
                                              "profile-gap.json")
 EPISODE_FIELDS = ("set", "profile", "strategy", "ball_mass", "release_angle_deg",
@@ -114,7 +116,7 @@ def sweep_lines(rows: list[dict]) -> list[str]:
                       f"{sum(_fallen(b) for _, b in pairs)} / {n}",
                       f"{sum(_fallen(a) == _fallen(b) for a, b in pairs)} / {n}", dts,
                       f"{max(slide[0]) * 1e3:.1f} / {max(slide[1]) * 1e3:.1f} mm",
-                      f"{sum(s >= SLIDE_M for s in slide[0])} / {sum(s >= SLIDE_M for s in slide[1])}",
+                      " / ".join(str(sum(s >= SLIDE_THRESHOLD_M for s in run)) for run in slide),
                       f"{statistics.mean(flips[0]):.1f} / {max(flips[0]):.0f}; "
                       f"{statistics.mean(flips[1]):.1f} / {max(flips[1]):.0f}"])
     return markdown_table(["strategy", "falls project", "falls vrep", "same outcome",
