@@ -81,6 +81,7 @@ CONFIGS = ("defaults", "table1")
 SEEDS = (1, 2, 3)
 BOOTSTRAP_SEED = 0
 MATERIAL = verdicts.COMPARISON.material_fraction   # a 'clear' difference's share of the gap
+MIN_RUNS = verdicts.COMPARISON.min_runs            # fewer runs than this: no verdict
 SUBDIR = "crosscheck"
 REPORT = "crosscheck.md"
 TD3_DDPG_NOISE_SIGMA = 0.1  # in [-1, 1] action units
@@ -624,9 +625,12 @@ def _task_sections(tasks, job_list, theirs, ours, ours_root, scale, cache) -> li
                                                 runs.ALGO_LABELS.get(ours_algo, ours_algo)
                                                 + (" (same Table 1 values)" if same else
                                                    " (its own values)"), refs))
-        sb3_best = max(((k, v) for k, v in summaries.items() if k[0] == "sb3"),
+        # the best of each among the agents with enough runs for a verdict (a grid's agent
+        # with one run in so far would otherwise take the comparison and void it)
+        enough = {k: v for k, v in summaries.items() if v.n >= MIN_RUNS}
+        sb3_best = max(((k, v) for k, v in enough.items() if k[0] == "sb3"),
                        key=lambda kv: kv[1].point, default=None)
-        ours_best = max(((k, v) for k, v in summaries.items() if k[0] == "ours"),
+        ours_best = max(((k, v) for k, v in enough.items() if k[0] == "ours"),
                         key=lambda kv: kv[1].point, default=None)
         if sb3_best and ours_best:
             verdicts.append("- best of each: " + _verdict(
