@@ -47,3 +47,8 @@ def sentence(record: dict[str, Any], end: str = ".") -> str:
             f"commit {str(record['git_commit'])[:7]}, on {m.get('cpu_id') or m['cpu']} "
             f"({m['cores']} cores), load average {record['load_before'][0]:.1f} before and "
             f"{record['load_after'][0]:.1f} after, in {record['wall_s']:.0f} s{end}")
+
+
+def sentence_of(path: Path, missing: str) -> str:
+    """``sentence`` of the record at ``path``, or ``missing`` when there is none."""
+    return sentence(json.loads(path.read_text())) if path.exists() else missing

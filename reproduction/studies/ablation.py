@@ -222,16 +222,15 @@ def table_lines(table: pd.DataFrame) -> list[str]:
                           cells)
 
 
-def docs_lines(source: Path, study_name: str) -> list[str]:
+def docs_lines(source: Path, study: str) -> list[str]:
     """The ablation's table from ``ablation-<study>.csv`` under ``source`` (a results root or
-    the ledger), and how many of its runs that holds."""
-    path = source / f"ablation-{study_name}.csv"
+    the ledger), and how many of its runs that holds (docs block ``ablation study=...``)."""
+    path = source / f"ablation-{study}.csv"
     if not path.exists():
-        return [f"(no ablation {study_name} in the ledger yet: `python -m reproduction ablation "
-                f"{study_name}`, then `make publish`)"]
+        return [f"(no ablation {study} in the ledger yet: `python -m reproduction ablation "
+                f"{study}`, then `make publish`)"]
     table = pd.read_csv(path)
-    study = STUDIES[study_name]
-    total = len(study.variants) * len(study.seeds)
+    total = len(STUDIES[study].variants) * len(STUDIES[study].seeds)
     return [f"{len(table)} of the study's {total} runs (seeds "
             f"{', '.join(map(str, sorted(set(table['seed']))))}). " + method_lines()[0], "",
             *table_lines(table)]

@@ -331,20 +331,6 @@ def _crosscheck(ledger: Path, tasks: str) -> list[str]:
             for line in crosscheck.sections(ledger, "paper", job_list)]
 
 
-def _profile_gap(ledger: Path, part: str) -> list[str]:
-    """One part of what the vrep physics profile does to the scenes (``bench.profile_gap``'s
-    data in the ledger): ``source``, ``cart-table``, ``calibration``, ``sweep``, ``disagreements``."""
-    try:
-        return profile_gap.lines(ledger, part)
-    except ValueError as exc:
-        raise protocol.BadArguments(str(exc)) from None
-
-
-def _crosscheck_saturation(ledger: Path, task: str) -> list[str]:
-    """The DDPG-family runs of ``task`` in the ledger, run by run (``crosscheck.saturation_lines``)."""
-    return crosscheck.saturation_lines(ledger, task)
-
-
 def _extension(ledger: Path, group: str) -> list[str]:
     """An extension figure's report table (SAC beside the paper's algorithms) from the ledger's
     runs of the group, with how many of its runs the ledger holds."""
@@ -361,17 +347,6 @@ def _extension(ledger: Path, group: str) -> list[str]:
                     for line in extensions.task_lines(extensions.run_rows(df), baselines)]
 
 
-def _ablation(ledger: Path, study: str) -> list[str]:
-    """An ablation's table from its per-run data in the ledger (``ablation.docs_lines``)."""
-    return ablation.docs_lines(ledger, study)
-
-
-def _engine_gap(ledger: Path, part: str) -> list[str]:
-    """One part of the engine-gap study from its data in the ledger: ``source``, ``summary``,
-    ``disagreements``."""
-    return engine_gap.docs_lines(ledger, part)
-
-
 GENERATORS: dict[str, Callable[..., list[str]]] = {"verdicts": _verdicts,
                                                    "verdict-changes": _verdict_changes,
                                                    "physics-flips": _physics_flips,
@@ -384,10 +359,10 @@ GENERATORS: dict[str, Callable[..., list[str]]] = {"verdicts": _verdicts,
                                                    "recheck": _recheck,
                                                    "fall-summary": _fall_summary,
                                                    "fall-probability": _fall_probability,
-                                                   "profile-gap": _profile_gap,
-                                                   "engine-gap": _engine_gap,
-                                                   "crosscheck-saturation": _crosscheck_saturation,
-                                                   "ablation": _ablation,
+                                                   "profile-gap": profile_gap.lines,
+                                                   "engine-gap": engine_gap.docs_lines,
+                                                   "crosscheck-saturation": crosscheck.saturation_lines,
+                                                   "ablation": ablation.docs_lines,
                                                    "extension": _extension}
 
 

@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import argparse
 import csv
-import json
 import statistics
 import sys
 from pathlib import Path
@@ -60,8 +59,8 @@ def docs_lines(root: Path, part: str) -> list[str]:
     rows = read_rows(data)
     engines = list(dict.fromkeys(r["engine"] for r in rows))
     if part == "source":
-        return [provenance.sentence(json.loads(source.read_text())) if source.exists()
-                else "(made before the measurement's record was kept: no machine or load)"]
+        return [provenance.sentence_of(source, "(made before the measurement's record was kept: "
+                                       "no machine or load)")]
     if len(engines) != 2 or part not in ("summary", "disagreements"):
         raise protocol.BadArguments(f"engine-gap: part {part!r} of {len(engines)} engines; "
                                     "known parts: source, summary, disagreements")

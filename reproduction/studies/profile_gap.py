@@ -15,12 +15,12 @@ this package does not), the tables are the docs'.
 from __future__ import annotations
 
 import csv
-import json
 import statistics
 from pathlib import Path
 
 from ..core import provenance
 from ..report.tables import markdown_table
+from . import protocol
 from .fall_probability import SLIDE_THRESHOLD_M
 
 PROFILES = ("project", "vrep")
@@ -146,10 +146,10 @@ PARTS = {"cart-table": (CART_TABLE_CSV, cart_table_lines),
 def lines(root: Path, part: str) -> list[str]:
     """One part of the report from the files under ``root`` (a results root or the ledger)."""
     if part == "source":
-        path = root / SOURCE_JSON
-        return [provenance.sentence(json.loads(path.read_text()))] if path.exists() else [_missing()]
+        return [provenance.sentence_of(root / SOURCE_JSON, _missing())]
     if part not in PARTS:
-        raise ValueError(f"unknown profile-gap part {part!r}; known: source, {', '.join(PARTS)}")
+        raise protocol.BadArguments(f"unknown profile-gap part {part!r}; known: source, "
+                                    f"{', '.join(PARTS)}")
     name, render = PARTS[part]
     path = root / name
     return render(read_csv(path)) if path.exists() else [_missing()]
