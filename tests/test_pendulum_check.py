@@ -4,6 +4,7 @@ cheap, could-fail sign of learning (our DDPG against random torques)."""
 from __future__ import annotations
 
 import csv
+import json
 
 import gymnasium as gym
 import numpy as np
@@ -14,6 +15,7 @@ from client.hparams import DEFAULT_DIR, load, valid_source
 from client.envs import pendulum
 from client.tasks import FAMILIES
 from reproduction.studies import pendulum_check as pc
+from reproduction.studies.publish import main as publish_main
 
 # rl-baselines3-zoo's Pendulum-v1 entries (hyperparams/<algo>.yml at pc.ZOO_COMMIT) as our names
 ZOO_VALUES = {
@@ -95,6 +97,51 @@ def test_smoke_end_to_end_and_reuse(tmp_path, capsys):
     capsys.readouterr()
     assert pc.main(["--scale", "smoke", "--out", str(tmp_path)]) == 0   # all reused
     assert f"{len(pc.ALGOS)} runs reused, 0 to train" in capsys.readouterr().out
+    _published_and_reported_from_the_ledger(tmp_path, capsys)
+
+
+def _published_and_reported_from_the_ledger(results, capsys) -> None:
+    """The smoke check's records into a scratch ledger (``make publish``), checked and never
+    overwritten; then the report and the docs table from the ledger alone."""
+    ledger = results.with_name(results.name + "-ledger")      # outside the results root
+
+    def publish() -> tuple[int, str, str]:
+        code = publish_main(["--scale", "smoke", "--out", str(results), "--ledger", str(ledger),
+                             "--uncommitted-ok"])
+        said = capsys.readouterr()
+        return code, said.out, said.err
+
+    code, out, _ = publish()
+    assert code == 0 and out.count("publish: added smoke/pendulum-check/runs/") == len(pc.ALGOS)
+    record_path = results / "smoke" / "pendulum-check" / "runs" / "ddpg" / "seed1.json"
+    record = json.loads(record_path.read_text())
+    record["train_wall_s"] += 1.0                 # the same run, timed again: not a new entry
+    record_path.write_text(json.dumps(record))
+    code, out, _ = publish()
+    assert code == 0 and "publish: beside" not in out and "0 added" in out, out
+    record["eval_returns"][0] -= 1.0             # another run's returns: beside, never over
+    record_path.write_text(json.dumps(record))
+    code, out, _ = publish()
+    assert code == 0 and "beside smoke/pendulum-check/runs/ddpg/also/1/seed1.json" in out
+    running = results / "smoke" / "pendulum-check" / "runs" / "sac" / "seed1.json"
+    unfinished = {**json.loads(running.read_text()), "status": "running"}
+    running.write_text(json.dumps(unfinished))
+    code, _, err = publish()
+    assert code == 1 and "not smoke/pendulum-check/runs/sac/seed1.json: status 'running'" in err
+
+    mirror = results / "from-ledger"
+    assert pc.main(["--scale", "smoke", "--from", "ledger", "--ledger", str(ledger),
+                    "--out", str(mirror)]) == 0
+    assert "Made by" in capsys.readouterr().out
+    assert ((mirror / "smoke" / "pendulum-check.csv").read_text()      # the first copies' rows
+            == (ledger / "smoke" / "pendulum-check.csv").read_text())
+    lines = pc.docs_lines(ledger, "results", scale="smoke")
+    assert f"{len(pc.ALGOS)} runs, made on" in lines[0]
+    rows = [line for line in lines if line.startswith("| ") and "---" not in line][1:]
+    assert [r.split(" | ")[0][2:] for r in rows] == [pc.ALGORITHM_LABELS[a] for a in pc.ALGOS] + [
+        "random torques"]
+    assert pc.main(["--scale", "smoke", "--from", "ledger", "--ledger", str(ledger), "--out",
+                    str(mirror), "--set", "lr=0.1"]) == 2          # --from ledger trains nothing
 
 
 def test_ddpg_beats_random_torques():

@@ -20,7 +20,7 @@ import tempfile
 import time
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, Callable
 
 import pandas as pd
 
@@ -139,15 +139,16 @@ def add_run(run: Path, dest: Path) -> Added:
                                   f"(CPU {theirs} there, {mine} here)")
 
 
-def add_file(src: Path, dest: Path) -> Added:
-    """A study's data file into the ledger at ``dest``: added, already there (same bytes), or
+def add_file(src: Path, dest: Path, same: Callable[[Path, Path], bool] | None = None) -> Added:
+    """A study's data file into the ledger at ``dest``: added, already there (the same bytes,
+    or what ``same(copy, src)`` calls the same: e.g. a record equal but for its wall times), or
     beside the first (``<dest's folder>/also/<k>/<name>``)."""
     folder = dest.parent
     copies = [dest] + (sorted((folder / BESIDE).glob(f"*/{dest.name}"))
                        if (folder / BESIDE).is_dir() else [])
     digest = file_sha256(src)
     for copy in copies:
-        if copy.exists() and file_sha256(copy) == digest:
+        if copy.exists() and (file_sha256(copy) == digest or (same and same(copy, src))):
             return Added(copy, "already")
     if not dest.exists():
         folder.mkdir(parents=True, exist_ok=True)

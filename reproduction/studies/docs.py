@@ -46,6 +46,8 @@ Generators:
 - ``ablation study=ddpg-biped``: an ablation's table (one change at a time) from its per-run data;
 - ``engine-gap part=source|summary|disagreements``: the same impacts on pybullet and MuJoCo
   (``python -m reproduction engine-gap``'s data);
+- ``pendulum-check part=results|variants``: the Pendulum check's table from the ledger's run
+  records, and each ``--set`` variant beside the check's own runs at the same seeds;
 - ``crosscheck tasks=biped,cart-table-2``: the Stable-Baselines3 grid on those tasks as far as
   the ledger holds it (how much is in, final scores beside ours, verdicts).
 """
@@ -73,7 +75,7 @@ from ..core.runs import LEDGER, REPO
 from ..report import diff, stats
 from ..report.tables import markdown_table
 from . import (ablation, crosscheck, engine_gap, extensions, fall_probability, numerals,
-               profile_gap, protocol)
+               pendulum_check, profile_gap, protocol)
 from .figure_targets import SCORE_FIGURES, TARGETS
 
 DOCUMENTS = ("README.md", "docs/*.md", "ledger/README.md")
@@ -363,6 +365,7 @@ GENERATORS: dict[str, Callable[..., list[str]]] = {"verdicts": _verdicts,
                                                    "engine-gap": engine_gap.docs_lines,
                                                    "crosscheck-saturation": crosscheck.saturation_lines,
                                                    "ablation": ablation.docs_lines,
+                                                   "pendulum-check": pendulum_check.docs_lines,
                                                    "extension": _extension}
 
 

@@ -2,7 +2,7 @@
 published numbers, Gymnasium's ``Pendulum-v1``.
 
     python -m reproduction pendulum-check [--scale paper|smoke] [--out results] [--algos A ...]
-        [--seeds 1 2 3] [--jobs 2] [--set KEY=VALUE ...] [--report-only]
+        [--seeds 1 2 3] [--jobs 2] [--set KEY=VALUE ...] [--report-only] [--from results|ledger]
 
 Our agents (``client.algorithms.make_agent``) learn in-process on ``gymnasium.make("Pendulum-v1")``
 (no sim server: the agents need only the observation/action sizes and bounds), 3 seeds each, with
@@ -337,13 +337,40 @@ def learning_curves(records: dict[tuple[str, int], dict[str, Any]], path: Path) 
     plt.close(fig)
 
 
+def summary_rows(records: dict[tuple[str, int], dict[str, Any]]) -> list[dict[str, Any]]:
+    """One ``summarize_algo`` row per algorithm the records hold, in ``ALGOS`` order."""
+    return [summarize_algo(a, [r for (b, _), r in sorted(records.items()) if b == a])
+            for a in ALGOS if any(b == a for b, _ in records)]
+
+
+def table_lines(rows: list[dict[str, Any]], random_returns: list[float]) -> list[str]:
+    """The report's table: our evaluation beside the zoo's row, per algorithm, and random
+    torques on the same evaluation episodes (the floor of the scale)."""
+    table = []
+    for r in rows:
+        spread = f" ± {r['eval_std_seeds']:.1f}" if r["eval_std_seeds"] != "" else ""   # 1 seed: none
+        ours = f"{r['eval_mean']:.1f}{spread}"
+        pub = f"{r['published_mean']:.1f} ± {r['published_std']:.1f} ({r['published_budget']})"
+        table.append([r["label"], r["zoo_row"], r["budget_steps"], ours, r["per_seed"],
+                      r["eval_std_episodes"], f"{r['upright_share']:.0%}",
+                      f"{r['final_train_score']:.0f}", pub, f"{r['published_floor']:.0f}",
+                      r["verdict"], f"{r['train_wall_s_per_seed']:.0f}"])
+    if random_returns:
+        table.append(["random torques", "–", "–", f"{np.mean(random_returns):.1f}", "",
+                      f"{np.std(random_returns, ddof=1):.1f}"] + [""] * 6)
+    return markdown_table(["algorithm", "zoo row", "steps", "ours: eval return", "per seed",
+                           "std over episodes", "ends upright", "final train score (last 10 %)",
+                           "published (zoo)", "floor (−2 std)", "verdict", "train s/seed"],
+                          table)
+
+
 def report(records: dict[tuple[str, int], dict[str, Any]], scale: str, out: Path, command: str,
-           wall_s: float | None, log=print) -> str:
-    """Write pendulum-check.md, .csv and .png under the scale's root; return the markdown."""
+           wall_s: float | None, log=print, source: Path | None = None) -> str:
+    """Write pendulum-check.md, .csv and .png under the scale's root of ``out``; return the
+    markdown. ``source``: the root the runs were read from, when not ``out`` (the ledger)."""
     base = runs.scale_root(scale, out)
     base.mkdir(parents=True, exist_ok=True)
-    rows = [summarize_algo(a, [r for (b, _), r in sorted(records.items()) if b == a])
-            for a in ALGOS if any(b == a for b, _ in records)]
+    rows = summary_rows(records)
     with open(base / f"{REPORT}.csv", "w", newline="") as f:
         writer = csv.DictWriter(f, fieldnames=COLUMNS)
         writer.writeheader()
@@ -368,27 +395,12 @@ def report(records: dict[tuple[str, int], dict[str, Any]], scale: str, out: Path
         "≥ published mean − 2 published std.",
         "",
     ]
-    table = []
-    for r in rows:
-        spread = f" ± {r['eval_std_seeds']:.1f}" if r["eval_std_seeds"] != "" else ""   # 1 seed: none
-        ours = f"{r['eval_mean']:.1f}{spread}"
-        pub = f"{r['published_mean']:.1f} ± {r['published_std']:.1f} ({r['published_budget']})"
-        table.append([r["label"], r["zoo_row"], r["budget_steps"], ours, r["per_seed"],
-                      r["eval_std_episodes"], f"{r['upright_share']:.0%}",
-                      f"{r['final_train_score']:.0f}", pub, f"{r['published_floor']:.0f}",
-                      r["verdict"], f"{r['train_wall_s_per_seed']:.0f}"])
-    if rand:
-        table.append(["random torques", "–", "–", f"{np.mean(rand):.1f}", "",
-                      f"{np.std(rand, ddof=1):.1f}"] + [""] * 6)
-    lines += markdown_table(["algorithm", "zoo row", "steps", "ours: eval return", "per seed",
-                             "std over episodes", "ends upright", "final train score (last 10 %)",
-                             "published (zoo)", "floor (−2 std)", "verdict", "train s/seed"],
-                            table)
+    lines += table_lines(rows, rand)
     lines += ["", "Zoo rows: " + "; ".join(f"{ALGORITHM_LABELS[a]}: {why}" for a, (_, why)
                                           in ANALOGUE.items() if any(r["algorithm"] == a for r in rows)),
               "", f"'ends upright': share of evaluation episodes whose last |θ| < {UPRIGHT_RAD} rad. "
               "Learning curves: `pendulum-check.png`; runs: "
-              f"`{check_root(scale, out) / 'runs'}/<algo>/seed<N>.json`. Where a verdict is "
+              f"`{check_root(scale, source or out) / 'runs'}/<algo>/seed<N>.json`. Where a verdict is "
               "'below', docs/crosscheck.md (Pendulum check) gives the measured reason.", ""]
     text = "\n".join(lines)
     (base / f"{REPORT}.md").write_text(text)
@@ -422,11 +434,128 @@ def variant_summary(records: dict[tuple[str, int], dict[str, Any]], changes: dic
     return 0
 
 
+# ----------------------------------------------------------------------------- the ledger
+
+# What a record must hold to enter the evidence ledger (``make publish``), and the fields that
+# measure the machine rather than the run (two records equal but for them are the same run).
+RECORD_FIELDS = ("algorithm", "seed", "scale", "params", "sources", "episodes", "eval_seeds",
+                 "train_scores", "train_steps", "eval_returns", "eval_final_angle", "train_wall_s",
+                 "versions", "git_commit", "machine")
+TIMING_FIELDS = ("train_wall_s", "eval_wall_s")
+
+
+def record_files(root: Path, scale: str) -> list[Path]:
+    """Every run record (the check's own and its variants') under the scale's part of a results
+    root or of the ledger; copies beside a first one (``also/``) are not listed."""
+    check = check_root(scale, root)
+    return sorted(f for pattern in ("runs/*/seed*.json", "variants/*/seed*.json")
+                  for f in check.glob(pattern))
+
+
+def record_problems(path: Path, uncommitted_ok: bool = False) -> list[str]:
+    """Why a run record cannot enter the ledger (empty: it can): unreadable, not complete, a
+    field missing, its returns not one per episode, or code that is in no commit."""
+    try:
+        record = json.loads(path.read_text())
+    except (OSError, ValueError) as exc:
+        return [f"unreadable: {exc}"]
+    problems = []
+    if record.get("status") != "complete":
+        problems.append(f"status {record.get('status')!r}, not complete")
+    missing = [k for k in RECORD_FIELDS if k not in record]
+    if missing:
+        return problems + ["lacks " + ", ".join(missing)]
+    if len(record["train_scores"]) != record["episodes"]:
+        problems.append(f"{len(record['train_scores'])} training returns for {record['episodes']} "
+                        "episodes")
+    if len(record["eval_returns"]) != len(record["eval_seeds"]):
+        problems.append(f"{len(record['eval_returns'])} evaluation returns for "
+                        f"{len(record['eval_seeds'])} evaluation seeds")
+    commit = str(record["git_commit"] or "")
+    if not commit:
+        problems.append("no git commit recorded: its code cannot be found")
+    elif commit.endswith("+dirty") and not uncommitted_ok:
+        problems.append(f"made from uncommitted code ({commit}): its code cannot be found")
+    return problems
+
+
+def same_record(a: Path, b: Path) -> bool:
+    """Whether two records are the same run: equal in everything but the timing fields."""
+    x, y = (json.loads(p.read_text()) for p in (a, b))
+    return ({k: v for k, v in x.items() if k not in TIMING_FIELDS}
+            == {k: v for k, v in y.items() if k not in TIMING_FIELDS})
+
+
+def stored_records(root: Path, scale: str, algos: list[str] | tuple[str, ...] = ALGOS,
+                   seeds: list[int] | tuple[int, ...] | None = None
+                   ) -> tuple[dict[tuple[str, int], dict[str, Any]], list[str]]:
+    """(the check's own records under ``root`` whose values, budget and evaluation seeds are
+    today's, the paths of those that are not): what a report from stored runs may use."""
+    seeds = seeds or (SMOKE_SEEDS if scale == "smoke" else SEEDS)
+    check = check_root(scale, root)
+    records, stale = {}, []
+    for algo in algos:
+        for seed in seeds:
+            path = _record_path(check, algo, seed)
+            record = _stored(path, run_config(algo, scale, seed))
+            if record is not None:
+                records[(algo, seed)] = record
+            elif path.exists():
+                stale.append(str(path))
+    return records, stale
+
+
+def _provenance(records: list[dict[str, Any]]) -> str:
+    """Where and from which code the records were made, and their training time."""
+    cpus = sorted({(r.get("machine") or {}).get("cpu", "not recorded") for r in records})
+    commits = sorted({str(r.get("git_commit", ""))[:7] for r in records})
+    train = sum(float(r.get("train_wall_s") or 0) for r in records)
+    return (f"{len(records)} runs, made on {', '.join(cpus)} at commit {', '.join(commits)}; "
+            f"{train / 60:.0f} min of training wall time in all (one run at a time per process)")
+
+
+def docs_lines(ledger: Path, part: str = "results", scale: str = "paper") -> list[str]:
+    """A generated block of docs/crosscheck.md from the ledger's records (``make docs``):
+    ``part=results``, the report's table (today's values only, as ``--from ledger`` reports);
+    ``part=variants``, each ``--set`` variant's row beside the check's own row of its algorithm."""
+    own, stale = stored_records(ledger, scale)
+    if part == "results":
+        if not own:
+            return ["(no run of the Pendulum check in the ledger yet: `make pendulum-check`, "
+                    "then `make publish`)"]
+        first = next(iter(own.values()))
+        lines = [_provenance(list(own.values())) + (f"; {len(stale)} records of earlier values "
+                                                    "left out" if stale else "") + ":", ""]
+        return lines + table_lines(summary_rows(own), random_policy_returns(
+            first["eval_seeds"], first["max_episode_steps"]))
+    if part == "variants":
+        variants: dict[tuple[str, str], list[dict[str, Any]]] = {}
+        for path in check_root(scale, ledger).glob("variants/*/seed*.json"):
+            record = json.loads(path.read_text())
+            variants.setdefault((record["algorithm"], variant_tag(record.get("changes"))),
+                                []).append(record)
+        if not variants:
+            return ["(no variant of the Pendulum check in the ledger yet: `make pendulum-check "
+                    "PENDULUM_ARGS=\"--set KEY=VALUE\"`, then `make publish`)"]
+        rows = []
+        for (algo, tag), recs in sorted(variants.items()):
+            mine = summarize_algo(algo, sorted(recs, key=lambda r: r["seed"]))
+            seeds = {r["seed"] for r in recs}
+            base = [r for (a, s), r in own.items() if a == algo and s in seeds]
+            theirs = summarize_algo(algo, base) if base else None
+            rows.append([ALGORITHM_LABELS[algo], f"`{tag}`", mine["seeds"], mine["per_seed"],
+                         f"{mine['eval_mean']:.1f}", f"{mine['upright_share']:.0%}",
+                         f"{theirs['eval_mean']:.1f}" if theirs else "–", mine["verdict"]])
+        return markdown_table(["algorithm", "variant (`--set`)", "seeds", "per seed", "eval return",
+                               "ends upright", "the check's own runs, same seeds", "verdict"], rows)
+    raise protocol.BadArguments(f"pendulum-check: no part {part!r} (results, variants)")
+
+
 # ----------------------------------------------------------------------------- CLI
 
 def parse_args(argv: list[str] | None) -> argparse.Namespace:
     # Its runs write into the results root where they run: this machine only (no --executor).
-    p = protocol.parser("pendulum-check", __doc__, executor=False, source=False,
+    p = protocol.parser("pendulum-check", __doc__, executor=False,
                         jobs_help="runs at a time, each in its own process (JOBS; default: 2; "
                                   "smoke: 1, in this process)")
     p.add_argument("--algos", nargs="+", choices=ALGOS, default=list(ALGOS))
@@ -457,14 +586,24 @@ def main(argv: list[str] | None = None) -> int:
             changes[key] = json.loads(value)
         except ValueError:
             changes[key] = value
+    if changes and args.source == "ledger":
+        print("pendulum-check: --set trains a variant; --from ledger only reports",
+              file=sys.stderr)
+        return 2
     if changes:
         jobs = args.jobs if args.jobs is not None else 2
         records = run_all(args.scale, out, args.algos, seeds, jobs, changes)
         return variant_summary(records, changes, args.scale, out)
-    if args.report_only:
-        root = check_root(args.scale, out)
-        records = {(a, s): r for a in args.algos for s in seeds
-                   if (r := _stored(_record_path(root, a, s), run_config(a, args.scale, s)))}
+    if args.report_only or args.source == "ledger":      # the ledger's runs are only read
+        try:
+            source = protocol.source_root(args)
+        except protocol.BadArguments as exc:
+            print(f"pendulum-check: {exc}", file=sys.stderr)
+            return 2
+        records, stale = stored_records(source, args.scale, args.algos, seeds)
+        for path in stale:
+            print(f"pendulum-check: left out {path}: made with other values, budget or "
+                  "evaluation seeds than today's files give", file=sys.stderr)
         wall = None
     else:
         try:
@@ -478,7 +617,8 @@ def main(argv: list[str] | None = None) -> int:
     if not records:
         print("pendulum-check: no runs to report", file=sys.stderr)
         return 2
-    print(report(records, args.scale, out, command, wall))
+    print(report(records, args.scale, out, command, wall,
+                 source=protocol.source_root(args) if args.source == "ledger" else None))
     return 0
 
 

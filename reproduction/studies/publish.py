@@ -15,7 +15,10 @@ folder; smoke: only what is inside one, for tests):
   compare with, the per-impact and per-cell tables of the studies, the figures' plotted tables).
   The baseline episodes are facts keyed by (role, task, engine, scene, episode length, seed,
   episode): rows the ledger lacks are added to its table, one it holds with other values is
-  never changed (the source table then goes beside, said).
+  never changed (the source table then goes beside, said);
+- the Pendulum check's run records (``pendulum-check/runs/<algo>/seed<N>.json`` and its
+  variants'), after ``pendulum_check.record_problems`` finds nothing wrong with one; a record
+  equal to the ledger's but for its wall times is the same run (skipped).
 
 A path already in the ledger with the same data is skipped; with other data it goes beside the
 first copy (``also/<k>``), which the output says: the ledger never loses an entry. Afterwards the
@@ -33,7 +36,7 @@ from client.run_dir import MANIFEST, POLICY_FILE
 from ..core import ledger, reference
 from ..core.runs import LEDGER
 from ..report.tables import markdown_table
-from . import protocol
+from . import pendulum_check, protocol
 
 # Report data at the top of a scale root (and of an ablation's or the verdict map's).
 DATA_FILES = ("baseline-episodes.csv", "figure-*.csv", "fall-probability.csv", "transfer.csv",
@@ -106,9 +109,22 @@ def _main(args: argparse.Namespace) -> int:
     run_dirs, data = candidates(root, args.scale)
     data += policy_exports(root, args.scale)      # each file of an agent, never over another
     refused, counts = 0, {"added": 0, "beside": 0, "already": 0}
-    for run in run_dirs:
-        rel = run.relative_to(root)
-        problems = ledger.run_problems(run, args.uncommitted_ok)
+
+    def add_data(src: Path, dest: Path) -> ledger.Added:
+        return (ledger.merge_rows(src, dest, reference.KEY) if src.name == reference.CACHE
+                else ledger.add_file(src, dest))
+
+    def add_record(src: Path, dest: Path) -> ledger.Added:
+        return ledger.add_file(src, dest, same=pendulum_check.same_record)
+
+    # (what, the check it must pass first or None, how it is added)
+    entries = ([(run, ledger.run_problems, ledger.add_run) for run in run_dirs]
+               + [(f, pendulum_check.record_problems, add_record)
+                  for f in pendulum_check.record_files(root, args.scale)]
+               + [(f, None, add_data) for f in data])
+    for src, check, add in entries:
+        rel = src.relative_to(root)
+        problems = check(src, args.uncommitted_ok) if check else []
         if problems:
             refused += 1
             print(f"publish: not {rel}: {'; '.join(problems)}", file=sys.stderr)
@@ -116,18 +132,7 @@ def _main(args: argparse.Namespace) -> int:
         if args.dry_run:
             print(f"publish: would add {rel}")
             continue
-        added = ledger.add_run(run, target / rel)
-        counts[added.outcome] += 1
-        if added.outcome != "already":
-            print(f"publish: {added.outcome} {added.path.relative_to(target)}"
-                  + (f": {added.note}" if added.note else ""))
-    for f in data:
-        rel = f.relative_to(root)
-        if args.dry_run:
-            print(f"publish: would add {rel}")
-            continue
-        added = (ledger.merge_rows(f, target / rel, reference.KEY) if f.name == reference.CACHE
-                 else ledger.add_file(f, target / rel))
+        added = add(src, target / rel)
         counts[added.outcome] += 1
         if added.outcome != "already":
             print(f"publish: {added.outcome} {added.path.relative_to(target)}"
