@@ -477,9 +477,11 @@ def policy_state(state: dict) -> dict:
             "extra": {k: v for k, v in state["extra"].items() if not isinstance(v, buffers)}}
 
 
-def export_policy(run_dir: Path, out: Path) -> dict:
+def export_policy(run_dir: Path, out: Path, from_run: str | None = None) -> dict:
     """Write the policy of the run's last checkpoint to ``out`` (``agent/`` and
-    ``policy.json``); returns policy.json's content. ``out`` must not exist yet."""
+    ``policy.json``); returns policy.json's content. ``out`` must not exist yet. ``from_run``:
+    the run the policy stands for, when ``run_dir`` is a retraining of it that will not be kept
+    (policy.json then names the kept run, and says where it was retrained)."""
     from .algorithms.common import write_state
 
     run_dir, out = Path(run_dir), Path(out)
@@ -496,7 +498,9 @@ def export_policy(run_dir: Path, out: Path) -> dict:
         tmp = out.with_name(out.name + ".tmp")
         shutil.rmtree(tmp, ignore_errors=True)
         write_state(tmp / "agent", kept, agent.name)
-        info = {"format": POLICY_FORMAT, "algorithm": agent.name, "from_run": str(run_dir),
+        info = {"format": POLICY_FORMAT, "algorithm": agent.name,
+                "from_run": from_run or str(run_dir),
+                **({"retrained_in": str(run_dir)} if from_run else {}),
                 "episodes_done": manifest.get("episodes_done"), "git_commit": manifest.get("git_commit"),
                 "kept_variables": sorted(kept["tf"]), "kept_counters": sorted(kept["extra"]),
                 "dropped": sorted(set(full["tf"]) - set(kept["tf"])) +

@@ -280,7 +280,9 @@ def test_recheck_exports_the_agents_of_runs_it_finds_equal_and_publish_keeps_the
     said = capsys.readouterr().out
     assert f"| cart-table-1/ddpg/seed1 | {runs.SMOKE_EPISODES} | equal |" in said
     agent = out / "smoke" / "agents" / "cart-table-1" / "ddpg" / "seed1"
-    assert json.loads((agent / "policy.json").read_text())["run"]["seed"] == 1
+    info = json.loads((agent / "policy.json").read_text())
+    assert info["run"]["seed"] == 1        # named by the ledger run it equals, not its scratch copy
+    assert info["from_run"] == "ledger/smoke/runs/cart-table-1/ddpg/seed1"
     assert repro(["publish", "--scale", "smoke", "--out", str(out), "--ledger", str(target),
                   "--uncommitted-ok"]) == 0
     kept = target / "smoke" / "agents" / "cart-table-1" / "ddpg" / "seed1"

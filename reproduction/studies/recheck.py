@@ -171,7 +171,8 @@ def _main(args: argparse.Namespace) -> int:
                 if agent_out.exists():
                     print(f"recheck: {agent_out} exists, kept")
                 else:
-                    export_policy(mine.parent, agent_out)
+                    kept = Path(Path(args.ledger).name) / d.relative_to(args.ledger)
+                    export_policy(mine.parent, agent_out, from_run=str(kept))  # not the scratch
                     print(f"recheck: exported the policy of {name} to {agent_out}")
             rows.append({"run": name, "episodes": spec.episodes,
                          "verdict": "equal" if first is None else "differs",
