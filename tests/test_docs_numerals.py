@@ -75,3 +75,12 @@ def test_a_picture_is_followed_to_the_tables_it_was_drawn_from(tmp_path):
         {"figure-9.png": dict(drawn["figure-9.png"], tables={"figure-9.csv": "abc"})}, tmp_path)[0]
     png.write_bytes(b"another picture")
     assert "not the picture make docs drew" in docs.picture_problems(drawn, tmp_path)[0]
+
+
+def test_a_fenced_block_of_output_counts_and_a_code_block_only_by_its_comments(tmp_path):
+    text = ("```sh\nmake figure-9 JOBS=2   # about 12 min\n```\n\n"
+            "```python\nfinal_score(scores, fraction=0.1)\n```\n\n"
+            "```\npolicy   score\nLQR     1998.6\n```\n")
+    problems, _ = _check(_repo(tmp_path, text))
+    assert [p.split(": typed number ")[1].split()[0] for p in problems] == ["'12'", "'1998.6'"]
+    assert problems[0].startswith("docs/a.md:2:") and problems[1].startswith("docs/a.md:11:")

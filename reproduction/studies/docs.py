@@ -48,6 +48,7 @@ Generators:
   (``python -m reproduction engine-gap``'s data);
 - ``pendulum-check part=results|variants``: the Pendulum check's table from the ledger's run
   records, and each ``--set`` variant beside the check's own runs at the same seeds;
+- ``demo``: what the newest published ``make demo`` printed, with its machine;
 - ``crosscheck tasks=biped,cart-table-2``: the Stable-Baselines3 grid on those tasks as far as
   the ledger holds it (how much is in, final scores beside ours, verdicts).
 """
@@ -74,7 +75,7 @@ from ..core import provenance, reference, runs
 from ..core.runs import LEDGER, REPO
 from ..report import diff, stats
 from ..report.tables import markdown_table
-from . import (ablation, crosscheck, engine_gap, extensions, fall_probability, numerals,
+from . import (ablation, crosscheck, demo, engine_gap, extensions, fall_probability, numerals,
                pendulum_check, profile_gap, protocol)
 from .figure_targets import SCORE_FIGURES, TARGETS
 
@@ -366,6 +367,7 @@ GENERATORS: dict[str, Callable[..., list[str]]] = {"verdicts": _verdicts,
                                                    "crosscheck-saturation": crosscheck.saturation_lines,
                                                    "ablation": ablation.docs_lines,
                                                    "pendulum-check": pendulum_check.docs_lines,
+                                                   "demo": demo.docs_lines,
                                                    "extension": _extension}
 
 

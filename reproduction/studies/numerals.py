@@ -26,7 +26,10 @@ MEASURED = re.compile(r"<!-- (suite-time|suite-durations) -->\n.*?<!-- /\1 -->",
 VERSION = re.compile(r"\b\d+\.\d+\.\d+\b")
 CITATION = re.compile(r"et al\.,? \d{4}|Applied Sciences \d+\(\d+\), \d+, \d{4}")
 NO_DATA = re.compile(r"<!-- no-data -->\n(?P<body>.*?)<!-- /no-data -->", re.S)
-FENCE = re.compile(r"^ *```.*?^ *```", re.S | re.M)
+# A fenced block: with a language (```sh, ```python) it is code, whose comments are prose; with
+# none it is a program's output pasted in, whose numbers are measured like any other.
+FENCE = re.compile(r"^ *```(?P<lang>[\w+-]*)\n(?P<body>.*?)^ *```", re.S | re.M)
+COMMENT = re.compile(r"(?:^|\s)#.*$")
 INDENTED_CODE = re.compile(r"(?:^\n)(?:(?: {4}|\t).*\n)+", re.M)   # after a blank line
 INLINE_CODE = re.compile(r"`[^`\n]*(?:\n[^`\n]*)?`")   # may wrap one line
 LINK_TARGET = re.compile(r"\]\([^)]*\)|https?://\S+|<!--.*?-->", re.S)
@@ -65,6 +68,24 @@ def _blank(text: str, pattern: re.Pattern) -> str:
     return pattern.sub(lambda m: re.sub(r"[^\n]", " ", m.group(0)), text)
 
 
+def _blank_code(text: str) -> str:
+    """Code blanked as ``_blank`` does, but not what a reader reads as prose or as measured:
+    the comments of a fenced code block, and the whole of a fenced block of output."""
+    def code(m: re.Match) -> str:
+        if not m["lang"]:
+            return m.group(0)
+        lines = []
+        for line in m.group(0).split("\n"):
+            comment = COMMENT.search(line) if line is not m.group(0) else None
+            keep = comment.start() if comment else len(line)
+            lines.append(re.sub(r"[^\n]", " ", line[:keep]) + line[keep:])
+        return "\n".join(lines)
+
+    fenced = FENCE.sub(code, text)
+    # the fence lines themselves never hold a number a reader is told
+    return re.sub(r"^ *```.*$", lambda m: " " * len(m.group(0)), fenced, flags=re.M)
+
+
 def no_data_problems(text: str) -> list[str]:
     """A no-data block that does not say so where a reader sees it."""
     return [f"a no-data block not opened by visible 'No data' text: {m['body'][:60]!r}"
@@ -77,8 +98,11 @@ def numerals(path: Path, rel: str) -> list[Numeral]:
     headings, list markers, references, dates and commit hashes."""
     text = path.read_text()
     stripped = text
-    for pattern in (GENERATED, MEASURED, NO_DATA, VERSION, CITATION, FENCE, INDENTED_CODE, INLINE_CODE, LINK_TARGET, HEADING, HEX, DATE_TIME,
-                    NAMING, LIST_MARKER):
+    for pattern in (GENERATED, MEASURED, NO_DATA):
+        stripped = _blank(stripped, pattern)
+    stripped = _blank_code(stripped)
+    for pattern in (VERSION, CITATION, INDENTED_CODE, INLINE_CODE, LINK_TARGET, HEADING, HEX,
+                    DATE_TIME, NAMING, LIST_MARKER):
         stripped = _blank(stripped, pattern)
     lines = text.split("\n")
     out = []

@@ -41,7 +41,8 @@ from . import pendulum_check, protocol
 # Report data at the top of a scale root (and of an ablation's or the verdict map's).
 DATA_FILES = ("baseline-episodes.csv", "figure-*.csv", "fall-probability.csv", "transfer.csv",
               "engine-gap.csv", "engine-gap.json", "verdict-map*.csv", "ablation-*.csv", "pendulum-check*.csv",
-              "recheck.csv", "bench-record.json", "profile-gap*.csv", "profile-gap.json")
+              "recheck.csv", "bench-record.json", "profile-gap*.csv", "profile-gap.json",
+              "demo.json")
 INDEX = "INDEX.md"
 
 
