@@ -318,3 +318,33 @@ def test_a_bench_run_is_kept_with_its_machine_and_the_docs_print_the_newest(tmp_
     block = docs.generate("bench name=tinybench", target)
     assert "ratio 1.50" in block and "ratio 1.25" not in block and "load average" in block
     assert (target / "bench" / "also" / "1" / run_all.RECORD).exists()
+
+
+def test_a_second_fall_sweep_merges_by_the_run_evaluated_not_its_path(tmp_path):
+    """The fall sweep's rows enter by (strategy, run, impact): the same run evaluated from
+    another machine's path is already there, another strategy's impacts are added, the same
+    impact with another outcome sends the sweep beside. Rows from the ledger's own sweep."""
+    import pandas as pd
+
+    from reproduction.studies import fall_probability as fp
+    from reproduction.studies.publish import MERGED
+
+    sweep = pd.read_csv(runs.LEDGER / "fall-probability.csv")
+    first = sweep[sweep.strategy.isin(["locked", "ddpg"])].groupby("strategy").head(6)
+    dest, src = tmp_path / "ledger" / "fall-probability.csv", tmp_path / "new.csv"
+    dest.parent.mkdir()
+    first.to_csv(dest, index=False)
+    again = first[first.strategy == "ddpg"].assign(checkpoint="/elsewhere/agents/biped/ddpg/seed1")
+    assert set(first[first.strategy == "ddpg"].checkpoint.map(fp.run_identity)) == {"biped/ddpg/seed1"}
+    sac = first[first.strategy == "ddpg"].assign(strategy="sac", checkpoint="/x/runs/biped/sac/seed1")
+    pd.concat([again, sac]).to_csv(src, index=False)
+    added = ledger.merge_rows(src, dest, *MERGED["fall-probability.csv"])
+    merged = pd.read_csv(dest)
+    assert added.outcome == "added" and len(merged) == len(first) + len(sac)
+    assert list(merged.columns) == list(first.columns)
+    assert "/x/runs/biped/sac/seed1" in set(merged.checkpoint)        # kept as written
+    assert ledger.merge_rows(src, dest, *MERGED["fall-probability.csv"]).outcome == "already"
+    other = again.assign(fallen=1 - again.fallen)
+    other.to_csv(src, index=False)
+    assert ledger.merge_rows(src, dest, *MERGED["fall-probability.csv"]).outcome == "beside"
+    assert len(pd.read_csv(dest)) == len(merged)                       # the ledger's table unchanged

@@ -163,14 +163,25 @@ def add_file(src: Path, dest: Path, same: Callable[[Path, Path], bool] | None = 
     return Added(where, "beside", "differs from the ledger's first copy")
 
 
-def merge_rows(src: Path, dest: Path, key: list[str]) -> Added:
-    """A table whose rows are independent facts keyed by ``key`` (the baseline episodes' cache)
-    into the ledger's table at ``dest``: rows it lacks are added; a row it holds with other
-    values is not changed, and the source table goes beside (``add_file``), said."""
+def merge_rows(src: Path, dest: Path, key: list[str],
+               identity: dict[str, Callable[[str], str]] | None = None) -> Added:
+    """A table whose rows are independent facts keyed by ``key`` (the baseline episodes' cache,
+    the fall sweep's impacts) into the ledger's table at ``dest``: rows it lacks are added; a
+    row it holds with other values is not changed, and the source table goes beside
+    (``add_file``), said. ``identity``: key columns compared through a function (a checkpoint's
+    path on the machine that evaluated it -> the run it is), kept as written."""
     if not dest.exists():
         return add_file(src, dest)
     theirs, mine = pd.read_csv(dest), pd.read_csv(src)
-    joined = mine.merge(theirs, on=key, how="left", suffixes=("", "_ledger"), indicator=True)
+    identity = identity or {}
+    if identity:      # join on the identities; the columns themselves are neither key nor value
+        theirs, mine = theirs.copy(), mine.copy()
+        for column, of in identity.items():
+            for table in (theirs, mine):
+                table[f"{column}_identity"] = table[column].fillna("").astype(str).map(of)
+        key = [f"{c}_identity" if c in identity else c for c in key]
+    joined = mine.merge(theirs.drop(columns=list(identity)), on=key, how="left",
+                        suffixes=("", "_ledger"), indicator=True)
     new = mine[(joined["_merge"] == "left_only").to_numpy()]
     both = joined[joined["_merge"] == "both"]
     values = [c for c in mine.columns if c not in key and f"{c}_ledger" in both.columns]
@@ -183,7 +194,8 @@ def merge_rows(src: Path, dest: Path, key: list[str]) -> Added:
     if new.empty:
         return Added(dest, "already")
     stage = dest.with_name(f".{dest.name}.incoming")
-    pd.concat([theirs, new]).to_csv(stage, index=False)
+    extra = [f"{c}_identity" for c in identity]
+    pd.concat([theirs, new]).drop(columns=extra).to_csv(stage, index=False)
     stage.replace(dest)
     return Added(dest, "added", f"{len(new)} rows added to the {len(theirs)} there")
 

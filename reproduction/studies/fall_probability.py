@@ -554,6 +554,19 @@ def main(argv: list[str] | None = None) -> int:
 
 
 INTS, TEXT = ("fallen", "steps", "not_saved"), ("strategy", "checkpoint")
+# A row of fall-probability.csv is one fact: this strategy (this trained run of it) under this
+# impact. ``make publish`` merges a new sweep's rows into the ledger's by it: the impacts of a
+# run the ledger lacks (another strategy's, another seed's) are added; the same impact again,
+# with the same outcome, is already there; with another outcome, the sweep goes beside.
+MERGE_KEY = ["strategy", "checkpoint", "ball_mass", "release_angle_deg"]
+
+
+def run_identity(checkpoint: str) -> str:
+    """The run a checkpoint column names, whatever path it was evaluated from on whichever
+    machine (a run directory or a policy export: ``.../<task>/<algo>/seed<N>``): its last three
+    parts; a controller's (empty) as it is."""
+    parts = Path(checkpoint).parts
+    return "/".join(parts[-3:]) if len(parts) >= 3 and parts[-1].startswith("seed") else checkpoint
 
 
 def read_rows(path: Path) -> list[dict]:

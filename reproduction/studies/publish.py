@@ -14,8 +14,9 @@ folder; smoke: only what is inside one, for tests):
 - the data files the reports are made from (``DATA_FILES``: the baseline episodes the diffs
   compare with, the per-impact and per-cell tables of the studies, the figures' plotted tables).
   The baseline episodes are facts keyed by (role, task, engine, scene, episode length, seed,
-  episode): rows the ledger lacks are added to its table, one it holds with other values is
-  never changed (the source table then goes beside, said);
+  episode), the fall sweep's rows by (strategy, the run evaluated, impact): rows the ledger lacks
+  are added to its table, one it holds with other values is never changed (the source table
+  then goes beside, said);
 - the Pendulum check's run records (``pendulum-check/runs/<algo>/seed<N>.json`` and its
   variants'), after ``pendulum_check.record_problems`` finds nothing wrong with one; a record
   equal to the ledger's but for its wall times is the same run (skipped).
@@ -36,7 +37,7 @@ from client.run_dir import MANIFEST, POLICY_FILE
 from ..core import ledger, reference
 from ..core.runs import LEDGER
 from ..report.tables import markdown_table
-from . import pendulum_check, protocol
+from . import fall_probability, pendulum_check, protocol
 
 # Report data at the top of a scale root (and of an ablation's or the verdict map's).
 DATA_FILES = ("baseline-episodes.csv", "figure-*.csv", "fall-probability.csv", "transfer.csv",
@@ -44,6 +45,11 @@ DATA_FILES = ("baseline-episodes.csv", "figure-*.csv", "fall-probability.csv", "
               "recheck.csv", "bench-record.json", "profile-gap*.csv", "profile-gap.json",
               "demo.json")
 INDEX = "INDEX.md"
+# Tables of independent facts, merged row by row into the ledger's (ledger.merge_rows): their key,
+# and the key columns compared through what they identify.
+MERGED = {reference.CACHE: (reference.KEY, None),
+          "fall-probability.csv": (fall_probability.MERGE_KEY,
+                                   {"checkpoint": fall_probability.run_identity})}
 
 
 def in_scale(rel: Path, scale: str) -> bool:
@@ -112,8 +118,9 @@ def _main(args: argparse.Namespace) -> int:
     refused, counts = 0, {"added": 0, "beside": 0, "already": 0}
 
     def add_data(src: Path, dest: Path) -> ledger.Added:
-        return (ledger.merge_rows(src, dest, reference.KEY) if src.name == reference.CACHE
-                else ledger.add_file(src, dest))
+        if src.name in MERGED:
+            return ledger.merge_rows(src, dest, *MERGED[src.name])
+        return ledger.add_file(src, dest)
 
     def add_record(src: Path, dest: Path) -> ledger.Added:
         return ledger.add_file(src, dest, same=pendulum_check.same_record)
