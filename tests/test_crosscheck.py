@@ -110,6 +110,9 @@ def test_verdicts():
     assert "neither beats" in crosscheck._verdict(Summary(90, 85, 95, 3), Summary(80, 75, 85, 3),
                                                   True, "a", "b", lines)
     assert "too few runs" in crosscheck._verdict(Summary(1, 1, 1, 1), bad, True, "a", "b", lines)
+    # clearly better, but both below doing nothing: two failures, not a defect shown
+    failures = crosscheck._verdict(Summary(80, 75, 85, 3), Summary(20, 15, 25, 3), True, "a", "b", lines)
+    assert "a difference between two failures" in failures and "defect of ours to find" not in failures
 
 
 # ----------------------------------------------------------------------------- smoke run

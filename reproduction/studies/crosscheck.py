@@ -485,9 +485,16 @@ def _verdict(sb3: Any, ours: Any, same_values: bool, who: str, whom: str,
     if c.verdict == "too few runs":
         return head + "too few runs for a verdict"
     tail = ""
-    if lines and "do-nothing" in lines and max(sb3.point, ours.point) < lines["do-nothing"]:
+    both_fail = bool(lines and "do-nothing" in lines
+                     and max(sb3.point, ours.point) < lines["do-nothing"])
+    if both_fail:
         tail = f"; neither beats the do-nothing policy ({lines['do-nothing']:.0f})"
     if c.verdict == "better":
+        if same_values and both_fail:
+            # Two learners that both end below doing nothing differ in how they fail; that
+            # one fails less badly is no sign of a defect in the other (docs/crosscheck.md).
+            return (head + "SB3 does clearly better with the same values" + tail
+                    + ": **a difference between two failures, not a defect of ours shown**")
         what = ("**SB3 does clearly better with the same values: a defect of ours to find**"
                 if same_values else "SB3 does clearly better (the values differ)")
         return head + what + tail
