@@ -46,8 +46,8 @@ Generators:
 - ``ablation study=ddpg-biped``: an ablation's table (one change at a time) from its per-run data;
 - ``engine-gap part=source|summary|disagreements``: the same impacts on pybullet and MuJoCo
   (``python -m reproduction engine-gap``'s data);
-- ``pendulum-check part=results|variants``: the Pendulum check's table from the ledger's run
-  records, and each ``--set`` variant beside the check's own runs at the same seeds;
+- ``pendulum-check part=results|summary|variants``: the Pendulum check's table from the ledger's
+  run records, one sentence of its verdicts, and each ``--set`` variant beside the check's own runs at the same seeds;
 - ``demo``: what the newest published ``make demo`` printed, with its machine;
 - ``crosscheck tasks=biped,cart-table-2``: the Stable-Baselines3 grid on those tasks as far as
   the ledger holds it (how much is in, final scores beside ours, verdicts).

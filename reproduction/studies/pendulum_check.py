@@ -517,6 +517,7 @@ def _provenance(records: list[dict[str, Any]]) -> str:
 def docs_lines(ledger: Path, part: str = "results", scale: str = "paper") -> list[str]:
     """A generated block of docs/crosscheck.md from the ledger's records (``make docs``):
     ``part=results``, the report's table (today's values only, as ``--from ledger`` reports);
+    ``part=summary``, one sentence: which algorithms end within the published spread;
     ``part=variants``, each ``--set`` variant's row beside the check's own row of its algorithm."""
     own, stale = stored_records(ledger, scale)
     if part == "results":
@@ -528,6 +529,20 @@ def docs_lines(ledger: Path, part: str = "results", scale: str = "paper") -> lis
                                                     "left out" if stale else "") + ":", ""]
         return lines + table_lines(summary_rows(own), random_policy_returns(
             first["eval_seeds"], first["max_episode_steps"]))
+    if part == "summary":
+        if not own:
+            return ["(no run of the Pendulum check in the ledger yet)"]
+        rows = summary_rows(own)
+        within = [r for r in rows if r["verdict"] != "below"]
+        below = [r for r in rows if r["verdict"] == "below"]
+
+        def named(rs: list[dict[str, Any]]) -> str:
+            return ", ".join(f"{r['label']} {r['eval_mean']:.0f} (zoo {r['zoo_row'].upper()} "
+                             f"{r['published_mean']:.0f})" for r in rs) or "none"
+        seeds = sorted({s for _, s in own})
+        return [f"of our {len(rows)} algorithms on the ledger's runs ({len(seeds)} seeds each, mean "
+                f"deterministic evaluation return), {len(within)} end within the zoo's published "
+                f"spread: {named(within)}; {len(below)} below: {named(below)}."]
     if part == "variants":
         variants: dict[tuple[str, str], list[dict[str, Any]]] = {}
         for path in check_root(scale, ledger).glob("variants/*/seed*.json"):
@@ -548,7 +563,7 @@ def docs_lines(ledger: Path, part: str = "results", scale: str = "paper") -> lis
                          f"{theirs['eval_mean']:.1f}" if theirs else "–", mine["verdict"]])
         return markdown_table(["algorithm", "variant (`--set`)", "seeds", "per seed", "eval return",
                                "ends upright", "the check's own runs, same seeds", "verdict"], rows)
-    raise protocol.BadArguments(f"pendulum-check: no part {part!r} (results, variants)")
+    raise protocol.BadArguments(f"pendulum-check: no part {part!r} (results, summary, variants)")
 
 
 # ----------------------------------------------------------------------------- CLI
