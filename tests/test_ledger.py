@@ -137,7 +137,8 @@ def test_the_cart_table_figures_and_the_docs_come_from_the_repos_ledger(tmp_path
     code = repro(["docs", "--check"])
     captured = capsys.readouterr()
     assert code == 0, captured.err
-    assert "docs/results.md: 6 block(s) as the ledger gives" in captured.out
+    blocks = (runs.REPO / "docs" / "results.md").read_text().count("<!-- ledger: ")
+    assert f"docs/results.md: {blocks} block(s) as the ledger gives" in captured.out
 
 
 def test_a_stale_block_is_found_and_regenerated(results, tmp_path, capsys):
