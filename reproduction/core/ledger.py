@@ -41,20 +41,34 @@ def is_run_dir(path: Path) -> bool:
     return (path / MANIFEST).is_file() and (path / EPISODES).is_file()
 
 
-def run_problems(run: Path, uncommitted_ok: bool = False) -> list[str]:
-    """Why the run directory cannot enter the ledger (empty: it can): not complete, a promised
-    field missing, its CSV not holding exactly its episodes, or code that is in no commit
+def record_problems(record: dict[str, Any], fields: tuple[str, ...],
+                    uncommitted_ok: bool = False) -> list[str]:
+    """What any record entering the ledger must be (a run's ``run.json``, a study's per-run
+    record): complete, with every promised field, made from code that is in a commit
     (``uncommitted_ok``: allowed, for a scratch ledger such as a test's)."""
+    problems = []
+    if record.get("status") != "complete":
+        problems.append(f"status {record.get('status')!r}, not complete")
+    missing = [k for k in fields if k not in record]
+    if missing:
+        problems.append("lacks " + ", ".join(missing))
+    commit = str(record.get("git_commit") or "")
+    if not commit:
+        problems.append("no git commit recorded: its code cannot be found")
+    elif commit.endswith("+dirty") and not uncommitted_ok:
+        problems.append(f"made from uncommitted code ({commit}): its code cannot be found")
+    return problems
+
+
+def run_problems(run: Path, uncommitted_ok: bool = False) -> list[str]:
+    """Why the run directory cannot enter the ledger (empty: it can): ``record_problems`` of its
+    run.json, or its CSV not holding exactly its episodes."""
     try:
         meta = json.loads((run / MANIFEST).read_text())
     except (OSError, ValueError) as exc:
         return [f"run.json unreadable: {exc}"]
-    problems = []
-    if meta.get("status") != "complete":
-        problems.append(f"status {meta.get('status')!r}, not complete")
-    missing = [k for k in MANIFEST_FIELDS if k not in meta]
-    if missing:
-        problems.append("run.json lacks " + ", ".join(missing))
+    problems = [f"run.json {p}" if p.startswith("lacks") else p
+                for p in record_problems(meta, MANIFEST_FIELDS, uncommitted_ok)]
     try:
         episodes = pd.read_csv(run / EPISODES)
     except (OSError, ValueError) as exc:
@@ -62,11 +76,6 @@ def run_problems(run: Path, uncommitted_ok: bool = False) -> list[str]:
     done = meta.get("episodes_done")
     if list(episodes.get("episode", [])) != list(range(1, len(episodes) + 1)) or len(episodes) != done:
         problems.append(f"episodes.csv holds {len(episodes)} rows, run.json says {done} episodes")
-    commit = str(meta.get("git_commit") or "")
-    if not commit:
-        problems.append("no git commit recorded: its code cannot be found")
-    elif commit.endswith("+dirty") and not uncommitted_ok:
-        problems.append(f"made from uncommitted code ({commit}): its code cannot be found")
     return problems
 
 

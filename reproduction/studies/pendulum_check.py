@@ -46,7 +46,7 @@ from client.algorithms import ALGORITHM_LABELS, make_agent
 from client.envs import pendulum
 from client.hparams import load as load_hparams
 from client.rollout import Episode, agent_policy, episode_seed, run_episode
-from reproduction.core import runs
+from reproduction.core import ledger, runs
 from reproduction.execute import executors
 from reproduction.execute.jobs import take_back_sigint
 from reproduction.report import verdicts
@@ -453,29 +453,22 @@ def record_files(root: Path, scale: str) -> list[Path]:
 
 
 def record_problems(path: Path, uncommitted_ok: bool = False) -> list[str]:
-    """Why a run record cannot enter the ledger (empty: it can): unreadable, not complete, a
-    field missing, its returns not one per episode, or code that is in no commit."""
+    """Why a run record cannot enter the ledger (empty: it can): unreadable, not what every
+    ledger record must be (``core.ledger.record_problems``), or its returns not one per
+    training episode and evaluation seed."""
     try:
         record = json.loads(path.read_text())
     except (OSError, ValueError) as exc:
         return [f"unreadable: {exc}"]
-    problems = []
-    if record.get("status") != "complete":
-        problems.append(f"status {record.get('status')!r}, not complete")
-    missing = [k for k in RECORD_FIELDS if k not in record]
-    if missing:
-        return problems + ["lacks " + ", ".join(missing)]
+    problems = ledger.record_problems(record, RECORD_FIELDS, uncommitted_ok)
+    if any(p.startswith("lacks") for p in problems):
+        return problems
     if len(record["train_scores"]) != record["episodes"]:
         problems.append(f"{len(record['train_scores'])} training returns for {record['episodes']} "
                         "episodes")
     if len(record["eval_returns"]) != len(record["eval_seeds"]):
         problems.append(f"{len(record['eval_returns'])} evaluation returns for "
                         f"{len(record['eval_seeds'])} evaluation seeds")
-    commit = str(record["git_commit"] or "")
-    if not commit:
-        problems.append("no git commit recorded: its code cannot be found")
-    elif commit.endswith("+dirty") and not uncommitted_ok:
-        problems.append(f"made from uncommitted code ({commit}): its code cannot be found")
     return problems
 
 
