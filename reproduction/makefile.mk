@@ -49,7 +49,8 @@ verdict-map: $(STAMP)
 # beside the zoo's benchmark. Writes results/pendulum-check.md, .csv, .png; finished runs are
 # reused. SCALE=smoke: two 100-step episodes per algorithm, one seed (seconds). JOBS=N runs at a
 # time (default 2); PENDULUM_ARGS passes options, e.g. --algos ddpg sac, --report-only.
+# FROM=ledger: the report from the ledger's run records, nothing trained.
 PENDULUM_ARGS ?=
 .PHONY: pendulum-check
 pendulum-check: $(STAMP)
-	$(PY) -m reproduction pendulum-check --scale '$(SCALE)' --out results $(if $(JOBS),--jobs $(JOBS)) $(PENDULUM_ARGS)
+	$(PY) -m reproduction pendulum-check --scale '$(SCALE)' --out results $(if $(FROM),--from $(FROM)) $(if $(JOBS),--jobs $(JOBS)) $(PENDULUM_ARGS)
