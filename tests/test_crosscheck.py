@@ -222,3 +222,19 @@ def test_a_stop_marks_the_runs_left_running(tmp_path):
     assert first["status"] == "interrupted" and "rerun starts over" in first["message"]
     assert second["status"] == "complete" and second["message"] is None
     assert crosscheck.mark_interrupted(root, job_list) == []
+
+
+def test_our_extensions_are_compared_where_the_ledger_has_their_runs():
+    """Our SAC (an extension) is set beside SB3's SAC on the biped, whose runs the ledger holds;
+    on a task without runs of it, no row of it (an extension not run is no gap of the grid)."""
+    if not (runs.LEDGER / "runs" / "biped" / "sac").is_dir():
+        pytest.skip("no SAC biped runs in this checkout's ledger")
+
+    def report(task: str) -> str:
+        return "\n".join(crosscheck.sections(runs.LEDGER, "paper",
+                                             crosscheck.jobs("paper", tasks=[task]), baselines=False))
+    biped = report("biped")
+    assert "| ours: SAC (extension) | 5 |" in biped
+    assert "- SB3 SAC (defaults) vs our SAC (extension) (its own values): " in biped
+    if not (runs.LEDGER / "runs" / "cart-table-2" / "sac").is_dir():
+        assert "ours: SAC" not in report("cart-table-2")

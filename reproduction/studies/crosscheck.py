@@ -507,11 +507,12 @@ def _verdict(sb3: Any, ours: Any, same_values: bool, who: str, whom: str,
             "budget, not our implementation" + tail)
 
 
-# our algorithm -> SB3 algorithm of the same name, and whether the values are the same
+# our algorithm -> SB3 algorithm of the same name, and whether the values are the same. Our
+# extensions (SAC) too, where the ledger has their runs of the task.
 def _pairs(task: str) -> list[tuple[str, str, str, bool]]:
     family = TASKS[task].family.name
     pairs = []
-    for ours in FAMILIES[family].algorithms:
+    for ours in FAMILIES[family].algorithms + FAMILIES[family].extensions:
         if ours in ALGOS:
             for config in CONFIGS:
                 same = family == "biped" and ours == "ddpg" and config == "table1"
@@ -600,14 +601,15 @@ def _task_sections(tasks, job_list, theirs, ours, ours_root, scale, cache) -> li
                 continue
             s = summaries[("sb3", label)] = _summ(e)
             table.append(_row(name, e, s))
-        family = TASKS[task].family.name
-        for algo in FAMILIES[family].algorithms:
+        family = FAMILIES[TASKS[task].family.name]
+        for algo in family.algorithms + family.extensions:
             if scale != "paper":
                 break
             e = ours.get((task, algo))
             name = f"ours: {runs.ALGO_LABELS.get(algo, algo)}"
             if e is None:
-                table.append([name, 0, "not run"] + [""] * 5)
+                if algo in family.algorithms:     # an extension not run is not a gap of the grid
+                    table.append([name, 0, "not run"] + [""] * 5)
                 continue
             s = summaries[("ours", algo)] = _summ(e)
             table.append(_row(name, e, s))
