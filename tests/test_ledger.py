@@ -330,19 +330,23 @@ def test_a_second_fall_sweep_merges_by_the_run_evaluated_not_its_path(tmp_path):
     from reproduction.studies import fall_probability as fp
     from reproduction.studies.publish import MERGED
 
-    sweep = pd.read_csv(runs.LEDGER / "fall-probability.csv")
-    first = sweep[sweep.strategy.isin(["locked", "ddpg"])].groupby("strategy").head(6)
     dest, src = tmp_path / "ledger" / "fall-probability.csv", tmp_path / "new.csv"
     dest.parent.mkdir()
-    first.to_csv(dest, index=False)
-    again = first[first.strategy == "ddpg"].assign(checkpoint="/elsewhere/agents/biped/ddpg/seed1")
-    assert set(first[first.strategy == "ddpg"].checkpoint.map(fp.run_identity)) == {"biped/ddpg/seed1"}
-    sac = first[first.strategy == "ddpg"].assign(strategy="sac", checkpoint="/x/runs/biped/sac/seed1")
+    shutil.copy2(runs.LEDGER / "fall-probability.csv", dest)
+    before = dest.read_bytes()
+    sweep = pd.read_csv(dest)
+    first = sweep[sweep.strategy == "ddpg"].head(6)
+    assert set(first.checkpoint.map(fp.run_identity)) == {"biped/ddpg/seed1"}
+    again = first.assign(checkpoint="/elsewhere/agents/biped/ddpg/seed1")
+    sac = first.assign(strategy="sac", checkpoint="/x/runs/biped/sac/seed1")
     pd.concat([again, sac]).to_csv(src, index=False)
     added = ledger.merge_rows(src, dest, *MERGED["fall-probability.csv"])
     merged = pd.read_csv(dest)
-    assert added.outcome == "added" and len(merged) == len(first) + len(sac)
-    assert list(merged.columns) == list(first.columns)
+    assert added.outcome == "added" and len(merged) == len(sweep) + len(sac)
+    assert dest.read_bytes().startswith(before)          # the rows there keep their bytes
+    ending = b"\r\n" if before.split(b"\n", 1)[0].endswith(b"\r") else b"\n"
+    assert dest.read_bytes()[len(before):].count(ending) == len(sac)   # and their line ending
+    assert list(merged.columns) == list(sweep.columns)
     assert "/x/runs/biped/sac/seed1" in set(merged.checkpoint)        # kept as written
     assert ledger.merge_rows(src, dest, *MERGED["fall-probability.csv"]).outcome == "already"
     other = again.assign(fallen=1 - again.fallen)

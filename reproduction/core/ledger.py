@@ -13,6 +13,7 @@ first, under ``<entry>/also/<k>/``, and the difference is reported: it is itself
 """
 from __future__ import annotations
 
+import csv
 import hashlib
 import json
 import shutil
@@ -182,6 +183,9 @@ def merge_rows(src: Path, dest: Path, key: list[str],
     if not dest.exists():
         return add_file(src, dest)
     theirs, mine = pd.read_csv(dest), pd.read_csv(src)
+    if set(theirs.columns) != set(mine.columns):
+        added = add_file(src, dest)
+        return Added(added.path, added.outcome, "other columns than the ledger's: kept apart")
     identity = identity or {}
     if identity:      # join on the identities; the columns themselves are neither key nor value
         theirs, mine = theirs.copy(), mine.copy()
@@ -202,11 +206,27 @@ def merge_rows(src: Path, dest: Path, key: list[str],
                      "some rows differ from the ledger's for the same key: kept apart")
     if new.empty:
         return Added(dest, "already")
-    stage = dest.with_name(f".{dest.name}.incoming")
-    extra = [f"{c}_identity" for c in identity]
-    pd.concat([theirs, new]).drop(columns=extra).to_csv(stage, index=False)
-    stage.replace(dest)
+    _append_rows(src, dest, [int(i) for i in new.index])
     return Added(dest, "added", f"{len(new)} rows added to the {len(theirs)} there")
+
+
+def _append_rows(src: Path, dest: Path, rows: list[int]) -> None:
+    """Rows ``rows`` (0-based, after the header) of the CSV ``src`` appended to ``dest`` as
+    ``src`` wrote them, in ``dest``'s column order and line ending: the rows already there keep
+    their bytes (staged, then renamed: never half written)."""
+    with open(src, newline="") as f:
+        header, *body = list(csv.reader(f))
+    raw = dest.read_bytes()
+    with open(dest, newline="") as f:
+        order = [header.index(c) for c in next(csv.reader(f))]
+    ending = "\r\n" if raw.split(b"\n", 1)[0].endswith(b"\r") else "\n"
+    stage = dest.with_name(f".{dest.name}.incoming")
+    with open(stage, "wb") as f:
+        f.write(raw if raw.endswith(b"\n") else raw + ending.encode())
+    with open(stage, "a", newline="") as f:
+        writer = csv.writer(f, lineterminator=ending)
+        writer.writerows([body[i][k] for k in order] for i in rows)
+    stage.replace(dest)
 
 
 def size_bytes(ledger: Path) -> int:
