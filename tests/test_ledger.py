@@ -353,3 +353,17 @@ def test_a_second_fall_sweep_merges_by_the_run_evaluated_not_its_path(tmp_path):
     other.to_csv(src, index=False)
     assert ledger.merge_rows(src, dest, *MERGED["fall-probability.csv"]).outcome == "beside"
     assert len(pd.read_csv(dest)) == len(merged)                       # the ledger's table unchanged
+
+
+def test_two_files_of_one_folder_go_beside_their_first_copies(tmp_path):
+    """Study outputs at the top of the ledger each keep their own copies beside them: a second
+    file's other data goes under the same ``also/<k>/`` folder as the first's, never over it."""
+    target = tmp_path / "ledger"
+    for name in ("recheck.csv", "demo.json"):
+        (tmp_path / name).write_text("first\n")
+        assert ledger.add_file(tmp_path / name, target / name).outcome == "added"
+        (tmp_path / name).write_text("second\n")
+        assert ledger.add_file(tmp_path / name, target / name).outcome == "beside"
+    assert (target / "also" / "1" / "recheck.csv").read_text() == "second\n"
+    assert (target / "also" / "1" / "demo.json").read_text() == "second\n"
+    assert (target / "demo.json").read_text() == "first\n"

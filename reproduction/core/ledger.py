@@ -168,7 +168,7 @@ def add_file(src: Path, dest: Path, same: Callable[[Path, Path], bool] | None = 
     while (folder / BESIDE / str(k) / dest.name).exists():
         k += 1
     where = folder / BESIDE / str(k) / dest.name
-    where.parent.mkdir(parents=True)
+    where.parent.mkdir(parents=True, exist_ok=True)   # another file may be beside already
     shutil.copy2(src, where)
     return Added(where, "beside", "differs from the ledger's first copy")
 
