@@ -338,7 +338,7 @@ def test_a_second_fall_sweep_merges_by_the_run_evaluated_not_its_path(tmp_path):
     first = sweep[sweep.strategy == "ddpg"].head(6)
     assert set(first.checkpoint.map(fp.run_identity)) == {"biped/ddpg/seed1"}
     again = first.assign(checkpoint="/elsewhere/agents/biped/ddpg/seed1")
-    sac = first.assign(strategy="sac", checkpoint="/x/runs/biped/sac/seed1")
+    sac = first.assign(strategy="sac", checkpoint="/x/runs/biped/sac/seed999")   # a run it lacks
     pd.concat([again, sac]).to_csv(src, index=False)
     added = ledger.merge_rows(src, dest, *MERGED["fall-probability.csv"])
     merged = pd.read_csv(dest)
@@ -347,7 +347,7 @@ def test_a_second_fall_sweep_merges_by_the_run_evaluated_not_its_path(tmp_path):
     ending = b"\r\n" if before.split(b"\n", 1)[0].endswith(b"\r") else b"\n"
     assert dest.read_bytes()[len(before):].count(ending) == len(sac)   # and their line ending
     assert list(merged.columns) == list(sweep.columns)
-    assert "/x/runs/biped/sac/seed1" in set(merged.checkpoint)        # kept as written
+    assert "/x/runs/biped/sac/seed999" in set(merged.checkpoint)      # kept as written
     assert ledger.merge_rows(src, dest, *MERGED["fall-probability.csv"]).outcome == "already"
     other = again.assign(fallen=1 - again.fallen)
     other.to_csv(src, index=False)
