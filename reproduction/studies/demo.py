@@ -12,14 +12,13 @@ import json
 import sys
 from pathlib import Path
 
-from reproduction.core import provenance
-from reproduction.core.runs import RESULTS
-
-RECORD = "demo.json"
-
 from client.controllers import CartTableLQR
 from client.rollout import run_episode
 from client.tasks import TASKS
+from reproduction.core import provenance
+from reproduction.core.runs import RESULTS
+
+RECORD = "demo.json"      # what it printed, with where and when: published, the README prints it
 
 
 def no_force(obs, info):

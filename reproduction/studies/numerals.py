@@ -76,7 +76,7 @@ def _blank_code(text: str) -> str:
             return m.group(0)
         lines = []
         for line in m.group(0).split("\n"):
-            comment = COMMENT.search(line) if line is not m.group(0) else None
+            comment = COMMENT.search(line)
             keep = comment.start() if comment else len(line)
             lines.append(re.sub(r"[^\n]", " ", line[:keep]) + line[keep:])
         return "\n".join(lines)

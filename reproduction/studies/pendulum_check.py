@@ -602,13 +602,15 @@ def main(argv: list[str] | None = None) -> int:
         jobs = args.jobs if args.jobs is not None else 2
         records = run_all(args.scale, out, args.algos, seeds, jobs, changes)
         return variant_summary(records, changes, args.scale, out)
+    source = None                      # where the runs were read from, when not --out
     if args.report_only or args.source == "ledger":      # the ledger's runs are only read
         try:
-            source = protocol.source_root(args)
+            root = protocol.source_root(args)
         except protocol.BadArguments as exc:
             print(f"pendulum-check: {exc}", file=sys.stderr)
             return 2
-        records, stale = stored_records(source, args.scale, args.algos, seeds)
+        source = root if args.source == "ledger" else None
+        records, stale = stored_records(root, args.scale, args.algos, seeds)
         for path in stale:
             print(f"pendulum-check: left out {path}: made with other values, budget or "
                   "evaluation seeds than today's files give", file=sys.stderr)
@@ -625,8 +627,7 @@ def main(argv: list[str] | None = None) -> int:
     if not records:
         print("pendulum-check: no runs to report", file=sys.stderr)
         return 2
-    print(report(records, args.scale, out, command, wall,
-                 source=protocol.source_root(args) if args.source == "ledger" else None))
+    print(report(records, args.scale, out, command, wall, source=source))
     return 0
 
 
