@@ -410,6 +410,15 @@ def clear_checkpoints(run_dir: Path) -> None:
         (old.unlink() if old.is_symlink() or old.is_file() else shutil.rmtree(old, ignore_errors=True))
 
 
+def agent_manifest(directory: Path) -> dict | None:
+    """The run.json of what ``directory`` holds: a run directory's own, or the one a policy
+    export (:func:`export_policy`) keeps in its policy.json; None when it holds neither."""
+    directory = Path(directory)
+    if (directory / POLICY_FILE).exists():
+        return _read_json(directory / POLICY_FILE).get("run")
+    return read_manifest(directory)
+
+
 def load_agent(run_dir: Path, env: Any = None) -> Any:
     """The agent of a run directory at its last checkpoint, rebuilt from what run.json recorded
     (algorithm, hyperparameter values, the env's spaces, seed), not from today's YAML files;
@@ -418,8 +427,7 @@ def load_agent(run_dir: Path, env: Any = None) -> Any:
     a pickle checkpoint raises CheckpointError saying how to convert it."""
     run_dir = Path(run_dir)
     exported = (run_dir / POLICY_FILE).exists()
-    manifest = (json.loads((run_dir / POLICY_FILE).read_text()).get("run") if exported
-                else read_manifest(run_dir))
+    manifest = agent_manifest(run_dir)
     if manifest is None:
         raise FileNotFoundError(f"{run_dir}: no {MANIFEST}: not a run directory")
     if not exported and read_checkpoint(run_dir) is None:

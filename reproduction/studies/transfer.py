@@ -5,8 +5,8 @@
                                     [--strategies locked,model_zmp,...] [--jobs N]
                                     [--executor local|ray] [--planner-stride K]
 
-Every strategy (the classical controllers, and each trained agent given by its run directory,
-whose ``run.json`` says the engine it was trained on; the seeds of one algorithm trained on one
+Every strategy (the classical controllers, and each trained agent given by its run directory or
+its policy export, whose ``run.json`` says the engine it was trained on; the seeds of one algorithm trained on one
 engine are pooled, each seed on every impact) is evaluated on every engine under every
 perturbation, on the same impacts (``--scale smoke``: the 4 of the fall-probability smoke sweep;
 ``paper``: its 112; a planner, MB-MPC, takes every K-th of them, ``impacts_for``).
@@ -40,7 +40,6 @@ from __future__ import annotations
 import argparse
 import contextlib
 import csv
-import json
 import os
 import sys
 import time
@@ -52,6 +51,7 @@ import numpy as np
 from client.envs.biped import BipedEnv
 from client.envs.perturb import ControlDelay, ZmpNoise
 from client.rollout import Policy, run_episode
+from client.run_dir import agent_manifest
 
 from ..core.policies import CONTROLLERS, controller, load_agent_policy
 from ..core.shipping import RunRef
@@ -101,7 +101,9 @@ class Strategy:
 def strategies_from(names: list[str], agent_dirs: list[str]) -> list[Strategy]:
     out = [Strategy(n, "–", n) for n in names]
     for d in agent_dirs:
-        meta = json.loads((Path(d) / "run.json").read_text())
+        meta = agent_manifest(Path(d))
+        if meta is None:
+            raise protocol.BadArguments(f"--agent {d}: neither a run directory nor a policy export")
         out.append(Strategy(meta["algorithm"], meta.get("engine") or "?", d,
                             int(meta.get("seed", 0))))
     return out
@@ -111,9 +113,7 @@ def _policy(s: Strategy, env: BipedEnv, directory: str | None = None) -> Policy 
     """The controller, or the agent of the run directory (``directory``, default ``s.source``)."""
     if s.trained_on == "–":
         return controller(s.source, float(env.params["waist_max_velocity"]))
-    directory = directory or s.source
-    meta = json.loads((Path(directory) / "run.json").read_text())
-    return load_agent_policy(meta["algorithm"], directory, env)
+    return load_agent_policy(s.name, directory or s.source, env)
 
 
 FIELDS = ["strategy", "trained_on", "checkpoint", "evaluated_on", "perturbation", "ball_mass",
@@ -442,7 +442,8 @@ def main(argv: list[str] | None = None) -> int:
     p = protocol.parser("transfer", __doc__, jobs_help="cells evaluated at a time, each in its "
                         "own worker and server (JOBS; default 1: in this process)")
     p.add_argument("--agent", nargs="*", default=None, metavar="DIR",
-                   help="run directories of trained biped agents (run.json says their engine; "
+                   help="trained biped agents: run directories or policy exports (ledger/agents/...; "
+                        "their run.json says the engine they were trained on; "
                         "default: every biped run under the scale's tree, pybullet and MuJoCo)")
     p.add_argument("--engines", default="pybullet,mujoco")
     p.add_argument("--perturbations", default=",".join(x.name for x in PERTURBATIONS))
