@@ -174,12 +174,14 @@ def add_file(src: Path, dest: Path, same: Callable[[Path, Path], bool] | None = 
 
 
 def merge_rows(src: Path, dest: Path, key: list[str],
-               identity: dict[str, Callable[[str], str]] | None = None) -> Added:
+               identity: dict[str, Callable[[str], str]] | None = None,
+               ignore: tuple[str, ...] = ()) -> Added:
     """A table whose rows are independent facts keyed by ``key`` (the baseline episodes' cache,
     the fall sweep's impacts) into the ledger's table at ``dest``: rows it lacks are added; a
     row it holds with other values is not changed, and the source table goes beside
     (``add_file``), said. ``identity``: key columns compared through a function (a checkpoint's
-    path on the machine that evaluated it -> the run it is), kept as written."""
+    path on the machine that evaluated it -> the run it is), kept as written. ``ignore``: value
+    columns a row may differ in and still be the same fact (a wall time)."""
     if not dest.exists():
         return add_file(src, dest)
     theirs, mine = pd.read_csv(dest), pd.read_csv(src)
@@ -197,7 +199,8 @@ def merge_rows(src: Path, dest: Path, key: list[str],
                         suffixes=("", "_ledger"), indicator=True)
     new = mine[(joined["_merge"] == "left_only").to_numpy()]
     both = joined[joined["_merge"] == "both"]
-    values = [c for c in mine.columns if c not in key and f"{c}_ledger" in both.columns]
+    values = [c for c in mine.columns
+              if c not in key and c not in ignore and f"{c}_ledger" in both.columns]
     # (a left join turns the ledger's integer columns to floats: compare in the source's types)
     clash = any((both[c] != both[f"{c}_ledger"].astype(both[c].dtype)).any() for c in values)
     if clash:

@@ -48,6 +48,8 @@ Generators:
   (``python -m reproduction engine-gap``'s data);
 - ``pendulum-check part=results|summary|variants``: the Pendulum check's table from the ledger's
   run records, one sentence of its verdicts, and each ``--set`` variant beside the check's own runs at the same seeds;
+- ``transfer part=source|report|summary``: the transfer matrix the ledger holds (who evaluated
+  which cells; the report's matrix, change of simulator and headline; one paragraph);
 - ``demo``: what the newest published ``make demo`` printed, with its machine;
 - ``crosscheck tasks=biped,cart-table-2``: the Stable-Baselines3 grid on those tasks as far as
   the ledger holds it (how much is in, final scores beside ours, verdicts).
@@ -76,7 +78,7 @@ from ..core.runs import LEDGER, REPO
 from ..report import diff, stats
 from ..report.tables import markdown_table
 from . import (ablation, crosscheck, demo, engine_gap, extensions, fall_probability, numerals,
-               pendulum_check, profile_gap, protocol)
+               pendulum_check, profile_gap, protocol, transfer)
 from .figure_targets import SCORE_FIGURES, TARGETS
 
 DOCUMENTS = ("README.md", "docs/*.md", "ledger/README.md")
@@ -364,6 +366,7 @@ GENERATORS: dict[str, Callable[..., list[str]]] = {"verdicts": _verdicts,
                                                    "fall-probability": _fall_probability,
                                                    "profile-gap": profile_gap.lines,
                                                    "engine-gap": engine_gap.docs_lines,
+                                                   "transfer": transfer.docs_lines,
                                                    "crosscheck-saturation": crosscheck.saturation_lines,
                                                    "ablation": ablation.docs_lines,
                                                    "pendulum-check": pendulum_check.docs_lines,

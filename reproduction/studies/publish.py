@@ -37,19 +37,23 @@ from client.run_dir import MANIFEST, POLICY_FILE
 from ..core import ledger, reference
 from ..core.runs import LEDGER
 from ..report.tables import markdown_table
-from . import fall_probability, pendulum_check, protocol
+from . import fall_probability, pendulum_check, protocol, transfer
 
 # Report data at the top of a scale root (and of an ablation's or the verdict map's).
 DATA_FILES = ("baseline-episodes.csv", "figure-*.csv", "fall-probability.csv", "transfer.csv",
+              "transfer.json",
               "engine-gap.csv", "engine-gap.json", "verdict-map*.csv", "ablation-*.csv", "pendulum-check*.csv",
               "recheck.csv", "bench-record.json", "profile-gap*.csv", "profile-gap.json",
               "demo.json")
 INDEX = "INDEX.md"
 # Tables of independent facts, merged row by row into the ledger's (ledger.merge_rows): their key,
-# and the key columns compared through what they identify.
+# the key columns compared through what they identify, and the columns that are no part of the
+# fact (a wall time: the same episode again, timed on another machine, is the same episode).
 MERGED = {reference.CACHE: (reference.KEY, None),
           "fall-probability.csv": (fall_probability.MERGE_KEY,
-                                   {"checkpoint": fall_probability.run_identity})}
+                                   {"checkpoint": fall_probability.run_identity}),
+          "transfer.csv": (transfer.MERGE_KEY, {"checkpoint": fall_probability.run_identity},
+                           ("cell_wall_s",))}
 
 
 def in_scale(rel: Path, scale: str) -> bool:

@@ -40,6 +40,7 @@ from __future__ import annotations
 import argparse
 import contextlib
 import csv
+import json
 import os
 import sys
 import time
@@ -53,6 +54,7 @@ from client.envs.perturb import ControlDelay, ZmpNoise
 from client.rollout import Policy, run_episode
 from client.run_dir import agent_manifest
 
+from ..core import provenance
 from ..core.policies import CONTROLLERS, controller, load_agent_policy
 from ..core.shipping import RunRef
 from ..execute.interface import Executor
@@ -116,6 +118,11 @@ def _policy(s: Strategy, env: BipedEnv, directory: str | None = None) -> Policy 
     return load_agent_policy(s.name, directory or s.source, env)
 
 
+# Published matrices merge row by row (``make publish``): one row per episode, the same run read
+# from another path being the same run (``fall_probability.run_identity``).
+MERGE_KEY = ["strategy", "trained_on", "checkpoint", "evaluated_on", "perturbation", "ball_mass",
+             "release_angle_deg"]
+SOURCE = "transfer.json"  # who evaluated the cells: a list of provenance records, one per invocation
 FIELDS = ["strategy", "trained_on", "checkpoint", "evaluated_on", "perturbation", "ball_mass",
           "release_angle_deg", "fallen", "steps", "cell_wall_s"]
 CellKey = tuple[str, str, str, str, str]  # strategy, trained on, checkpoint, evaluated on, perturbation
@@ -129,6 +136,15 @@ def _row_key(r: dict) -> CellKey:
     return (r["strategy"], r["trained_on"], r["checkpoint"], r["evaluated_on"], r["perturbation"])
 
 
+def read_rows(path: Path) -> list[dict]:
+    """Every row of a ``transfer.csv``, numbers as numbers."""
+    with open(path, newline="") as f:
+        return [dict(r, ball_mass=float(r["ball_mass"]),
+                     release_angle_deg=float(r["release_angle_deg"]), fallen=int(r["fallen"]),
+                     steps=int(r["steps"]), cell_wall_s=float(r.get("cell_wall_s") or 0.0))
+                for r in csv.DictReader(f)]
+
+
 def load_cells(path: Path, impacts: list[tuple[float, float]],
                planner_stride: int = 1) -> tuple[list[dict], set[CellKey]]:
     """The rows of the cells an earlier (perhaps interrupted) run finished: a cell counts when it
@@ -136,11 +152,7 @@ def load_cells(path: Path, impacts: list[tuple[float, float]],
     else in the file is dropped."""
     if not path.exists():
         return [], set()
-    with open(path, newline="") as f:
-        rows = [dict(r, ball_mass=float(r["ball_mass"]),
-                     release_angle_deg=float(r["release_angle_deg"]), fallen=int(r["fallen"]),
-                     steps=int(r["steps"]), cell_wall_s=float(r.get("cell_wall_s") or 0.0))
-                for r in csv.DictReader(f)]
+    rows = read_rows(path)
     by_cell: dict[CellKey, list[dict]] = {}
     for r in rows:
         by_cell.setdefault(_row_key(r), []).append(r)
@@ -326,11 +338,28 @@ def write_report(rows: list[dict], out: Path, engines: list[str],
                  perturbations: list[Perturbation], scale: str,
                  missing: list[CellKey] = ()) -> Path:
     """``transfer.md`` and ``transfer.png`` from the rows (``transfer.csv`` is written as the
-    cells finish); the time stated is the evaluation time of the cells, summed."""
+    cells finish)."""
     out.mkdir(parents=True, exist_ok=True)
+    path = out / "transfer.md"
+    path.write_text("\n".join(report_lines(rows, engines, perturbations, scale, missing)) + "\n")
+    table = cells(rows)
+    _heatmap(table, _strategy_keys(table), _columns(table, engines, perturbations),
+             out / "transfer.png")
+    return path
+
+
+def _strategy_keys(table: dict) -> list[tuple[str, str]]:
+    """(strategy, trained on) of the table's rows: the controllers first."""
+    return sorted({(s, t) for s, t, _, _ in table}, key=lambda k: (k[1] != "–", k))
+
+
+def report_lines(rows: list[dict], engines: list[str], perturbations: list[Perturbation],
+                 scale: str, missing: list[CellKey] = ()) -> list[str]:
+    """The report's Markdown: the matrix, the change of simulator, the headline; the time
+    stated is the evaluation time of the cells, summed."""
     wall_s = sum({_row_key(r): float(r.get("cell_wall_s") or 0.0) for r in rows}.values())
     table = cells(rows)
-    keys = sorted({(s, t) for s, t, _, _ in table}, key=lambda k: (k[1] != "–", k))
+    keys = _strategy_keys(table)
     cols = _columns(table, engines, perturbations)
     sizes: dict[str, set[int]] = {}
     for (s, _, _, _), (_, n) in table.items():
@@ -397,10 +426,97 @@ def write_report(rows: list[dict], out: Path, engines: list[str],
                       f"{deg:+.2f} from its nominal {nom:.2f}. Candidates: the locked waist and "
                       "every strategy that falls less than it at home (one that falls more, or "
                       "on every impact, has nothing to lose)."]
-    path = out / "transfer.md"
-    path.write_text("\n".join(lines) + "\n")
-    _heatmap(table, keys, cols, out / "transfer.png")
-    return path
+    return lines
+
+
+def _present(rows: list[dict]) -> tuple[list[str], list[Perturbation]]:
+    """The engines and perturbations the rows hold, in the matrix's order."""
+    engines = list(dict.fromkeys(r["evaluated_on"] for r in rows))
+    engines.sort(key=lambda e: (e != "pybullet", e))
+    held = {r["perturbation"] for r in rows}
+    return engines, [p for p in PERTURBATIONS if p.name in held]
+
+
+def _outcomes_changed(rows: list[dict], perturbation: str) -> tuple[int, int]:
+    """The most impacts of one cell whose outcome ``perturbation`` changes from the nominal
+    scene's (same strategy, checkpoint, engine and impact), and that cell's size."""
+    outcome: dict[tuple, dict[tuple, int]] = {}
+    for r in rows:
+        cell = (r["strategy"], r["trained_on"], r["checkpoint"], r["evaluated_on"], r["perturbation"])
+        outcome.setdefault(cell, {})[(r["ball_mass"], r["release_angle_deg"])] = int(r["fallen"])
+    worst = (0, 0)
+    for (s, t, c, e, p), mine in outcome.items():
+        nominal = outcome.get((s, t, c, e, "nominal"))
+        if p != perturbation or nominal is None:
+            continue
+        changed = sum(mine[k] != nominal[k] for k in mine.keys() & nominal.keys())
+        worst = max(worst, (changed, len(mine.keys() & nominal.keys())))
+    return worst
+
+
+def summary_lines(rows: list[dict]) -> list[str]:
+    """One paragraph on the matrix: what a change of simulator, the robot's mass and the other
+    perturbations do to the strategies that stand at all (the locked waist and those that fall
+    less than it at home)."""
+    engines, perts = _present(rows)
+    table = cells(rows)
+    keys = [k for k in _strategy_keys(table) if (k[0], k[1], k[1] if k[1] in engines else
+                                                 engines[0], "nominal") in table]
+    standing = [k for k in keys if _better_than_doing_nothing(table, *k, engines)]
+
+    def shift(perturbation: str) -> list[float]:
+        out = []
+        for s, t in standing:
+            home = t if t in engines else engines[0]
+            if (s, t, home, perturbation) in table:
+                (k, n), (k0, n0) = table[(s, t, home, perturbation)], table[(s, t, home, "nominal")]
+                out.append(k / n - k0 / n0)
+        return out
+
+    parts = [f"{len(table)} cells, {len(rows)} episodes, {len(keys)} strategies "
+             f"({', '.join(f'{s} ({t})' if t != '–' else s for s, t in keys)})"]
+    change = engine_change(rows, engines)
+    if change:
+        worst = max(change, key=lambda c: abs(c[6]))
+        parts.append(f"a change of simulator moves a strategy's nominal fall probability by "
+                     f"{abs(worst[6]):.2f} at most ({worst[0]}, {worst[2]} → {worst[3]}: "
+                     f"{worst[6]:+.2f} [{worst[7]:+.2f}, {worst[8]:+.2f}], paired over the same "
+                     "impacts)")
+    for name, words in (("mass-10", "10 % lighter links"), ("mass+10", "10 % heavier links")):
+        d = shift(name)
+        if d:
+            parts.append(f"{words} change the falls of the {len(d)} standing strategies by "
+                         f"{min(d):+.2f} to {max(d):+.2f}")
+    others = [p.name for p in perts if p.name not in ("nominal", "mass-10", "mass+10")]
+    if others:
+        said = [f"{p} {k} of {n}" for p in others for k, n in [_outcomes_changed(rows, p)] if n]
+        parts.append("the other perturbations change at most this many impacts of a cell: "
+                     + ", ".join(said))
+    return ["; ".join(parts) + ". Standing: the locked waist and every strategy that falls less "
+            "than it on its home engine."]
+
+
+def docs_lines(root: Path, part: str) -> list[str]:
+    """A part of the matrix's report from the data under ``root`` (a results root or the
+    ledger): ``source`` (who evaluated which cells), ``report`` (the matrix, the change of
+    simulator, the headline) or ``summary`` (one paragraph)."""
+    data = root / "transfer.csv"
+    if not data.exists():
+        return ["(no transfer matrix in the ledger yet: `make transfer`, then `make publish`)"]
+    if part == "source":
+        records = [r for f in [root / SOURCE, *sorted(root.glob(f"also/*/{SOURCE}"))]
+                   if f.exists() for r in json.loads(f.read_text())]
+        return ([f"- {provenance.sentence(r, '')}: {r['cells']} cells." for r in records]
+                or ["(evaluated before the matrix's record was kept: no machine or load)"])
+    rows = read_rows(data)
+    if part == "summary":
+        return summary_lines(rows)
+    if part != "report":
+        raise protocol.BadArguments(f"transfer: no part {part!r}; known parts: source, report, "
+                                    "summary")
+    engines, perts = _present(rows)
+    return [line.replace("## ", "#### ", 1) if line.startswith("## ") else line
+            for line in report_lines(rows, engines, perts, "paper")[2:]]
 
 
 def _heatmap(table: dict, keys: list, cols: list, path: Path) -> None:
@@ -428,6 +544,20 @@ def _heatmap(table: dict, keys: list, cols: list, path: Path) -> None:
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)
+
+
+def _command(args: argparse.Namespace, agents: list[str], stride: int) -> str:
+    """The command line that evaluates what this invocation evaluates (its provenance record)."""
+    agent = f" --agent {' '.join(agents)}" if agents else ""
+    return (f"python -m reproduction transfer --scale {args.scale} --engines {args.engines} "
+            f"--perturbations {args.perturbations} --strategies '{args.strategies}' "
+            f"--planner-stride {stride} --jobs {args.jobs or 1}{agent}")
+
+
+def _add_record(path: Path, record: dict) -> None:
+    """One more invocation's record in ``transfer.json`` (a list: a resumed matrix has several)."""
+    records = json.loads(path.read_text()) if path.exists() else []
+    path.write_text(json.dumps(records + [record], indent=1, sort_keys=True) + "\n")
 
 
 def default_agents(args: argparse.Namespace) -> list[str]:
@@ -478,10 +608,18 @@ def _main(args: argparse.Namespace) -> int:
     out.mkdir(parents=True, exist_ok=True)
     path = out / "transfer.csv"
     if args.source == "ledger":   # the ledger's cells, reported again: nothing evaluated
-        path, args.report_only = protocol.runs_root(args) / "transfer.csv", True
-        if not path.exists():
-            raise protocol.BadArguments(f"--from ledger: the ledger holds no matrix at {path}")
-    rows, done = ([], set()) if args.fresh else load_cells(path, impacts, stride)
+        held = protocol.runs_root(args) / "transfer.csv"
+        if not held.exists():
+            raise protocol.BadArguments(f"--from ledger: the ledger holds no matrix at {held}")
+        rows = read_rows(held)    # every cell, at whatever stride it was evaluated
+        _write_rows(path, rows, append=False)    # the table the heatmap is drawn from, beside it
+        print(f"transfer: {len(rows)} episodes from {held} (nothing evaluated)")
+        strategies = sorted({Strategy(r["strategy"], r["trained_on"], r["checkpoint"])
+                             for r in rows}, key=lambda x: (x.trained_on != "–", x.name, x.source))
+        args.report_only, done = True, set()
+    else:
+        rows, done = ([], set()) if args.fresh else load_cells(path, impacts, stride)
+    measurement = provenance.Measurement(_command(args, agents, stride))
     if not args.report_only:
         _write_rows(path, rows, append=False)  # only whole cells stay
         if done:
@@ -498,6 +636,9 @@ def _main(args: argparse.Namespace) -> int:
             return 130
         print(f"transfer: evaluated in {time.monotonic() - t0:.0f} s of wall time "
               f"({args.jobs or 1} at a time)", flush=True)
+        evaluated = len({_row_key(r) for r in rows} - done)
+        if evaluated:
+            _add_record(out / SOURCE, dict(measurement.record(), cells=evaluated))
     if not rows:
         print(f"transfer: no finished cell in {path}: nothing to report", file=sys.stderr)
         return 1
