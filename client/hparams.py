@@ -59,10 +59,20 @@ def hyperparams_dir() -> Path:
     return Path(os.environ.get("DRL_HYPERPARAMS_DIR", DEFAULT_DIR))
 
 
+# libyaml's safe loader where PyYAML has it: the same documents, read about ten times faster (a
+# report reads the hyperparameter files hundreds of times, once per run it judges).
+_SAFE_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+
+
+def read_yaml(path: str | os.PathLike) -> Any:
+    """A YAML file's document, read safely (no tags that build Python objects)."""
+    with open(path) as f:
+        return yaml.load(f, Loader=_SAFE_LOADER)
+
+
 def load_file(path: str | os.PathLike) -> HParams:
     path = Path(path)
-    with open(path) as f:
-        doc = yaml.safe_load(f)
+    doc = read_yaml(path)
     if not isinstance(doc, dict):
         raise HyperparamError(f"{path}: not a mapping")
     for key in ("algorithm", "task_family", "params", "run"):

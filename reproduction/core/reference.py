@@ -52,6 +52,32 @@ def _scene_key(params: dict, options: dict | None = None, physics: str = DEFAULT
     return hashlib.sha1(json.dumps(what, sort_keys=True).encode()).hexdigest()[:12]
 
 
+# (task, server, engine, episode length, env options, physics profile) -> (scene key, engine):
+# the scene's parameters are the server's own, read once per process (a server started only to
+# read them costs ≈ 0.7 s; a report whose episodes are all cached then starts none).
+_SCENES: dict[tuple, tuple[str, str]] = {}
+
+
+def _make_env(task, sim: str | None, engine: str | None, steps: int, options: dict,
+              physics: str):
+    return task.make_env(sim=sim, engine=engine or "pybullet", max_episode_steps=steps,
+                         physics_profile=None if physics == DEFAULT_PHYSICS else physics,
+                         **options)   # the default: whatever the server runs, as before
+
+
+def _run_missing(env, task, todo: list[tuple[int, int]], known: dict, progress, keep) -> None:
+    """Each baseline policy's episodes of ``todo`` that ``known`` lacks, run on ``env`` and
+    put in ``known``; ``keep(role, seed, episode, policy name, episode)`` for each."""
+    for role, (name, policy) in baseline_policies(task.family.name, env).items():
+        missing = [(sd, ep) for sd, ep in todo if (role, sd, ep) not in known]
+        if missing:
+            progress(f"baselines: {name} on {task.name}, {len(missing)} episode(s)")
+        for sd, ep in missing:
+            episode = run_episode(env, policy, seed=episode_seed(sd, ep) if sd else None)
+            known[(role, sd, ep)] = (name, episode.steps, episode.score)
+            keep(role, sd, ep, name, episode)
+
+
 def baseline_episodes(root: Path, run_specs: list, sim: str | None = None,
                       engine: str | None = None,
                       progress: Callable[[str], None] = print) -> tuple[pd.DataFrame | None, str]:
@@ -72,28 +98,26 @@ def baseline_episodes(root: Path, run_specs: list, sim: str | None = None,
         for (task_name, steps, option_list, physics), seeds in wanted.items():
             task = TASKS[task_name]
             options = env_options(list(option_list))
-            env = task.make_env(sim=sim, engine=engine or "pybullet", max_episode_steps=steps,
-                                physics_profile=None if physics == DEFAULT_PHYSICS else physics,
-                                **options)   # the default: whatever the server runs, as before
+            where = (task_name, sim, engine or "pybullet", steps, option_list, physics)
+            env = None if where in _SCENES else _make_env(task, sim, engine, steps, options, physics)
             try:
-                scene, eng = _scene_key(env.params, options, physics), env.engine
+                if env is not None:
+                    _SCENES[where] = (_scene_key(env.params, options, physics), env.engine)
+                scene, eng = _SCENES[where]
                 hit = cached[(cached.task == task_name) & (cached.engine == eng)
                              & (cached.scene == scene) & (cached.max_episode_steps == steps)]
                 known = {(r.role, int(r.seed), int(r.episode)): (r.policy, int(r.steps), float(r.score))
                          for r in hit.itertuples()}
                 todo = [(sd, ep) for sd, n in seeds.items() for ep in range(1, n + 1)] \
                     if task.random_start else [(0, 0)]       # one episode stands for all
-                for role, (name, policy) in baseline_policies(task.family.name, env).items():
-                    missing = [(sd, ep) for sd, ep in todo if (role, sd, ep) not in known]
-                    if missing:
-                        progress(f"baselines: {name} on {task_name}, {len(missing)} episode(s)")
-                    for sd, ep in missing:
-                        episode = run_episode(env, policy, seed=episode_seed(sd, ep) if sd else None)
-                        known[(role, sd, ep)] = (name, episode.steps, episode.score)
-                        fresh.append({"role": role, "task": task_name, "engine": eng,
-                                      "scene": scene, "max_episode_steps": steps, "seed": sd,
-                                      "episode": ep, "policy": name, "steps": episode.steps,
-                                      "score": episode.score})
+                if any((role, sd, ep) not in known for role in ROLES for sd, ep in todo):
+                    env = env or _make_env(task, sim, engine, steps, options, physics)
+                    _run_missing(env, task, todo, known, progress, lambda role, sd, ep, name, e:
+                                 fresh.append({"role": role, "task": task_name, "engine": eng,
+                                               "scene": scene, "max_episode_steps": steps,
+                                               "seed": sd, "episode": ep, "policy": name,
+                                               "steps": e.steps, "score": e.score}))
+                for role in ROLES:
                     for sd, n in seeds.items():
                         running = None
                         for ep in range(1, n + 1):
@@ -105,7 +129,8 @@ def baseline_episodes(root: Path, run_specs: list, sim: str | None = None,
                                          "score": score, "running_score": running,
                                          "max_episode_steps": steps})
             finally:
-                env.close()
+                if env is not None:
+                    env.close()
     except Exception as exc:  # noqa: BLE001 - any failure means "no baselines", never a failed figure
         return None, f"no baseline policies: {type(exc).__name__}: {exc}"
     if fresh:

@@ -19,7 +19,7 @@ OPTIONAL = {"ddpg": {"critic_l2", "target_smoothing", "preactivation_penalty"}, 
 
 def shipped(family: str, algo: str) -> dict[str, Any]:
     """The shipped file's document (``hyperparams/<family>/<algo>.yaml``)."""
-    return yaml.safe_load((hparams.hyperparams_dir() / family / f"{algo}.yaml").read_text())
+    return hparams.read_yaml(hparams.hyperparams_dir() / family / f"{algo}.yaml")
 
 
 def takes(algo: str, key: str, known: set[str] | dict) -> bool:

@@ -29,7 +29,8 @@ from typing import Callable
 
 import numpy as np
 import pandas as pd
-import yaml
+
+from client.hparams import read_yaml
 
 from ..core.runs import ALGO_LABELS, REPO
 from .stats import FINAL_FRACTION, N_BOOTSTRAP, final_score, iqm_rows
@@ -496,7 +497,7 @@ def evaluate(claim: dict, df: pd.DataFrame, baselines: pd.DataFrame | None = Non
 def load_claims(figure: str, directory: Path = PAPER_FIGURES) -> dict:
     """``paper_figures/figure-<N>.yaml`` for a figure number, else ``paper_figures/<name>.yaml``."""
     name = f"figure-{figure}" if str(figure).isdigit() else str(figure)
-    return yaml.safe_load((Path(directory) / f"{name}.yaml").read_text())
+    return read_yaml(Path(directory) / f"{name}.yaml")
 
 
 def _baseline_cell(outcome: Outcome, role: str) -> str:

@@ -57,10 +57,11 @@ Generators:
 from __future__ import annotations
 
 import argparse
+import contextlib
+import io
 import json
 import re
 import shutil
-import subprocess
 import sys
 import tempfile
 from pathlib import Path
@@ -68,8 +69,7 @@ from typing import Callable
 
 import numpy as np
 import pandas as pd
-import yaml
-
+from client.hparams import read_yaml
 from client.run_dir import MANIFEST
 
 from ..core import ledger as ledger_core
@@ -77,18 +77,29 @@ from ..core import provenance, reference, runs
 from ..core.runs import LEDGER, REPO
 from ..report import diff, stats
 from ..report.tables import markdown_table
-from . import (ablation, crosscheck, demo, engine_gap, extensions, fall_probability, numerals,
-               pendulum_check, profile_gap, protocol, transfer)
+from . import (ablation, crosscheck, demo, engine_gap, extensions, fall_probability,
+               figure_targets, numerals, pendulum_check, profile_gap, protocol, transfer)
 from .figure_targets import SCORE_FIGURES, TARGETS
 
 DOCUMENTS = ("README.md", "docs/*.md", "ledger/README.md")
 BLOCK = re.compile(r"(<!-- ledger: (?P<spec>[^>]*?) -->\n)(?P<body>.*?)(<!-- /ledger -->)", re.S)
 
 
+# One docs run judges each figure's claims once, whichever blocks print them (cleared per run).
+_JUDGED: dict[tuple[Path, str, str], tuple[int, list[tuple[dict, diff.Outcome]]]] = {}
+
+
 def _figure_results(ledger: Path, figure: str, physics: str = runs.DEFAULT_PHYSICS
                     ) -> tuple[int, list[tuple[dict, diff.Outcome]]]:
     """(runs, every claim of the figure with its outcome) from the ledger's paper-scale runs
     (of the physics profile), with the same rules and baselines as ``make figure-N``."""
+    key = (Path(ledger), figure, physics)
+    if key not in _JUDGED:
+        _JUDGED[key] = _judge(ledger, figure, physics)
+    return _JUDGED[key]
+
+
+def _judge(ledger: Path, figure: str, physics: str) -> tuple[int, list[tuple[dict, diff.Outcome]]]:
     group = TARGETS[f"figure-{figure}"][0]
     specs = runs.specs(group, "paper", physics=physics)
     root = runs.scale_root("paper", ledger, physics=physics)
@@ -237,7 +248,7 @@ def _table1(_ledger: Path) -> list[str]:
     hold them (not the ledger: the files are the one place they live)."""
     out = []
     for algo in ("ddpg", "mbmpc"):
-        params = yaml.safe_load((REPO / "hyperparams" / "biped" / f"{algo}.yaml").read_text())
+        params = read_yaml(REPO / "hyperparams" / "biped" / f"{algo}.yaml")
         values = [f"{name} {entry['value']}" for section in params.values()
                   if isinstance(section, dict) for name, entry in section.items()
                   if isinstance(entry, dict) and str(entry.get("source", "")).startswith("Table 1")]
@@ -384,6 +395,8 @@ PICTURES = {"figure-9.png": ("figure-9", ("figure-9.csv", "figure-9-overlay.csv"
             "figure-13-extended.png": ("figure-13-extended", ("figure-13-extended.csv",)),
             "fall-probability.png": ("fall-probability", ("fall-probability.csv",)),
             "pendulum-check.png": ("pendulum-check", ("pendulum-check.csv",))}
+DRAWING_STUDIES = {"fall-probability": fall_probability.main, "pendulum-check": pendulum_check.main,
+                   "transfer": transfer.main}   # the studies among PICTURES' commands
 IMG = "docs/img"
 PICTURES_FILE = "docs/img/pictures.json"
 
@@ -393,12 +406,14 @@ def draw_pictures(ledger: Path, scratch: Path) -> dict[str, dict]:
     picture, its hash and the hash of each table it was drawn from (that the drawing wrote)."""
     drawn = {}
     for name, (command, tables) in PICTURES.items():
-        done = subprocess.run([sys.executable, "-m", "reproduction", command, "--from", "ledger",
-                               "--ledger", str(ledger), "--out", str(scratch)],
-                              cwd=REPO, capture_output=True, text=True)
-        if done.returncode != 0:
+        said = io.StringIO()       # in this process: one import of the libraries for every picture
+        argv = ["--from", "ledger", "--ledger", str(ledger), "--out", str(scratch)]
+        with contextlib.redirect_stdout(said), contextlib.redirect_stderr(said):
+            code = (figure_targets.main([command, *argv]) if command in TARGETS
+                    else DRAWING_STUDIES[command](argv))
+        if code != 0:
             raise protocol.BadArguments(f"{command} --from ledger failed: "
-                                        f"{(done.stderr or done.stdout).strip()[-300:]}")
+                                        f"{said.getvalue().strip()[-300:]}")
         drawn[name] = {"sha256": ledger_core.file_sha256(scratch / name),
                        "drawn_by": f"python -m reproduction {command} --from ledger",
                        "tables": {t: ledger_core.file_sha256(scratch / t) for t in tables
@@ -473,6 +488,7 @@ def _first_difference(a: str, b: str) -> str:
 
 def _main(args: argparse.Namespace) -> int:
     stale = 0
+    _JUDGED.clear()      # the ledger may have grown since an earlier run in this process
     for path in documents():
         text = path.read_text()
         new, specs = regenerate(text, args.ledger)

@@ -33,7 +33,6 @@ from pathlib import Path
 from typing import Any
 
 import pandas as pd
-import yaml
 
 from client import hparams
 from client.run_dir import DamagedRun, read_manifest
@@ -100,7 +99,7 @@ class Configuration:
 # ----------------------------------------------------------------------------- the unknowns
 def load_axes(path: Path = UNKNOWNS) -> tuple[dict, dict[str, dict[str, Setting]], dict]:
     """(families, axis -> value -> Setting, the whole document); MapError on a malformed file."""
-    doc = yaml.safe_load(Path(path).read_text())
+    doc = hparams.read_yaml(path)
     families = doc["families"]
     axes: dict[str, dict[str, Setting]] = {}
     for a in doc["axes"]:
