@@ -486,6 +486,12 @@ def test_transfer_matrix_smoke(tmp_path):
     outcome = [(r["ball_mass"], r["release_angle_deg"], r["fallen"], r["steps"]) for r in again[-4:]]
     assert sorted(outcome) == sorted((r["ball_mass"], r["release_angle_deg"], r["fallen"],
                                       r["steps"]) for r in rows[-4:])
+    # Each invocation that evaluated cells left its record (who, where, which command), and
+    # the docs' paragraph reads the matrix from the same files.
+    records = json.loads((out / "transfer.json").read_text())
+    assert [r["cells"] for r in records] == [12, 1] and f"--agent {agent}" in records[0]["command"]
+    assert transfer.docs_lines(out, "summary")[0].startswith("12 cells, 48 episodes, 2 strategies")
+    assert len(transfer.docs_lines(out, "source")) == 2
 
 
 def test_transfer_planner_takes_every_kth_impact(tmp_path):

@@ -355,6 +355,29 @@ def test_a_second_fall_sweep_merges_by_the_run_evaluated_not_its_path(tmp_path):
     assert len(pd.read_csv(dest)) == len(merged)                       # the ledger's table unchanged
 
 
+def test_a_transfer_cell_timed_again_is_the_same_cell(tmp_path):
+    """A transfer matrix's rows merge by cell and impact: the same episode again with another
+    wall time is already there, a new perturbation's cell is added, another outcome goes beside."""
+    import pandas as pd
+
+    from reproduction.studies.publish import MERGED
+
+    row = {"strategy": "ddpg", "trained_on": "pybullet", "checkpoint": "ledger/agents/biped/ddpg/seed1",
+           "evaluated_on": "mujoco", "perturbation": "nominal", "ball_mass": 2.0,
+           "release_angle_deg": 30.0, "fallen": 1, "steps": 120, "cell_wall_s": 40.5}
+    dest, src = tmp_path / "ledger" / "transfer.csv", tmp_path / "transfer.csv"
+    dest.parent.mkdir()
+    pd.DataFrame([row]).to_csv(dest, index=False)
+    key = MERGED["transfer.csv"]
+    timed = dict(row, checkpoint="/elsewhere/results/agents/biped/ddpg/seed1", cell_wall_s=77.0)
+    pd.DataFrame([timed]).to_csv(src, index=False)
+    assert ledger.merge_rows(src, dest, *key).outcome == "already"
+    pd.DataFrame([timed, dict(timed, perturbation="delay")]).to_csv(src, index=False)
+    assert ledger.merge_rows(src, dest, *key).outcome == "added" and len(pd.read_csv(dest)) == 2
+    pd.DataFrame([dict(timed, fallen=0)]).to_csv(src, index=False)
+    assert ledger.merge_rows(src, dest, *key).outcome == "beside" and len(pd.read_csv(dest)) == 2
+
+
 def test_two_files_of_one_folder_go_beside_their_first_copies(tmp_path):
     """Study outputs at the top of the ledger each keep their own copies beside them: a second
     file's other data goes under the same ``also/<k>/`` folder as the first's, never over it."""
