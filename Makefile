@@ -109,7 +109,8 @@ ablation-sac: $(STAMP)
 # The supplementary video regenerated (issue 11, reproduction/studies/video.py): the biped struck by the
 # scene's ball, filmed through the remote API's vision sensor, waist locked / model-ZMP / one run
 # per algorithm that `make figure-13` left (paper-scale, else smoke; none: the classical two, and
-# it says so), side by side. Writes results/video-biped.mp4 and .gif; needs the `video` extra,
+# it says so; FROM=ledger: the ledger's policy exports), side by side. Writes
+# results/video-biped.mp4 and .gif, and video-biped.json (what each panel did); needs the `video` extra,
 # installed here on first use. VIDEO_ARGS passes options, e.g. --task cart-table-1,
 # --run DIR, --ball-mass 3.8 --release-angle 15, --sim tcp://host:23000.
 VIDEO_ARGS ?=
@@ -119,7 +120,7 @@ $(VIDEO_STAMP): $(STAMP)
 	touch $@
 .PHONY: video
 video: $(VIDEO_STAMP)
-	$(PY) -m reproduction video --out results $(if $(SIM),--sim $(firstword $(subst $(COMMA), ,$(SIM)))) $(if $(SIM_KEYS),--sim-keys $(SIM_KEYS)) $(VIDEO_ARGS)
+	$(PY) -m reproduction video --out results $(if $(FROM),--from $(FROM)) $(if $(SIM),--sim $(firstword $(subst $(COMMA), ,$(SIM)))) $(if $(SIM_KEYS),--sim-keys $(SIM_KEYS)) $(VIDEO_ARGS)
 
 # The transfer matrix (issue 13, reproduction/studies/transfer.py, docs/engines.md): each classical
 # controller and each trained biped agent (the runs `make figure-13` left at the scale, on pybullet

@@ -10,6 +10,7 @@ and without a camera is a ratio measured side by side in ``bench/bench_vision.py
 from __future__ import annotations
 
 import importlib.util
+import json
 import subprocess
 import sys
 from pathlib import Path
@@ -164,3 +165,12 @@ def test_video_tool_writes_mp4_and_gif(biped_server, tmp_path):
     assert len(frames) > 15
     assert frames[0].shape[1] == 2 * 48 and frames[0].shape[2] == 3
     assert "waist locked" in proc.stderr and "model-ZMP" in proc.stderr
+    # what the docs say of a video comes from its record: the command, the impact, each panel
+    from reproduction.studies import video
+
+    record = json.loads((tmp_path / "video-biped.json").read_text())
+    assert record["command"].endswith("--no-runs --steps 12 --every 4 --resolution 48x64")
+    assert [p["label"] for p in record["panels"]] == ["waist locked", "model-ZMP (classical)"]
+    assert all(p["steps"] == 12 and p["fell_at_s"] is None for p in record["panels"])
+    said = "\n".join(video.docs_lines(tmp_path))
+    assert f"{record['impact']['impact_momentum']:.1f} N·s" in said and "| waist locked | controller |" in said

@@ -50,6 +50,8 @@ Generators:
   run records, one sentence of its verdicts, and each ``--set`` variant beside the check's own runs at the same seeds;
 - ``transfer part=source|report|summary``: the transfer matrix the ledger holds (who evaluated
   which cells; the report's matrix, change of simulator and headline; one paragraph);
+- ``video task=biped``: the newest published ``make video``: who filmed it, the impact, how each
+  panel's episode ended;
 - ``demo``: what the newest published ``make demo`` printed, with its machine;
 - ``crosscheck tasks=biped,cart-table-2``: the Stable-Baselines3 grid on those tasks as far as
   the ledger holds it (how much is in, final scores beside ours, verdicts).
@@ -78,7 +80,8 @@ from ..core.runs import LEDGER, REPO
 from ..report import diff, stats
 from ..report.tables import markdown_table
 from . import (ablation, crosscheck, demo, engine_gap, extensions, fall_probability,
-               figure_targets, numerals, pendulum_check, profile_gap, protocol, transfer)
+               figure_targets, numerals, pendulum_check, profile_gap, protocol, transfer,
+               video)
 from .figure_targets import SCORE_FIGURES, TARGETS
 
 DOCUMENTS = ("README.md", "docs/*.md", "ledger/README.md")
@@ -382,6 +385,7 @@ GENERATORS: dict[str, Callable[..., list[str]]] = {"verdicts": _verdicts,
                                                    "ablation": ablation.docs_lines,
                                                    "pendulum-check": pendulum_check.docs_lines,
                                                    "demo": demo.docs_lines,
+                                                   "video": video.docs_lines,
                                                    "extension": _extension}
 
 

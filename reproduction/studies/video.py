@@ -32,6 +32,7 @@ from __future__ import annotations
 
 import argparse
 import importlib.util
+import json
 import math
 import os
 import sys
@@ -45,9 +46,14 @@ import numpy as np
 from client.algorithms import ALGORITHM_LABELS
 from client.controllers import CartTableLQR, LockedWaist, ModelZmpController
 from client.rollout import Policy, agent_policy, run_episode
-from client.run_dir import CHECKPOINT, DamagedRun, load_agent, read_manifest, run_status
+from client.run_dir import (CHECKPOINT, POLICY_FILE, DamagedRun, agent_manifest, load_agent,
+                            run_status)
 from client.tasks import TASKS
 from client.transport import Remote
+
+from ..core import provenance
+from ..core.runs import LEDGER
+from ..report.tables import markdown_table
 
 REPO = Path(__file__).resolve().parents[2]
 RESULTS = REPO / "results"
@@ -94,6 +100,7 @@ class Recording:
     """One panel: its pictures (with their simulation times) and its trace at every step."""
 
     label: str
+    source: str = ""
     frames: list[np.ndarray] = field(default_factory=list)
     frame_times: list[float] = field(default_factory=list)
     trace: list[tuple[float, float, float]] = field(default_factory=list)  # (t, a, b) per step
@@ -107,6 +114,7 @@ class Recording:
 class Contender:
     label: str
     policy: Policy
+    source: str = ""   # the run directory or policy export it was loaded from; "" for a controller
 
 
 def record(env: Any, camera: Camera, contender: Contender, every: int,
@@ -115,7 +123,7 @@ def record(env: Any, camera: Camera, contender: Contender, every: int,
     """One episode of ``contender`` through ``client.rollout.run_episode``: a picture of every
     ``every``-th state the policy acts on and of the last one, the trace at every step. One
     ``seed`` for every panel, so a task that draws its start (cart-table task 2) starts alike."""
-    rec = Recording(contender.label)
+    rec = Recording(contender.label, source=contender.source)
     calls = [0]
 
     def filming_policy(obs: np.ndarray, info: dict) -> Any:
@@ -366,17 +374,18 @@ class GifWriter:
 
 # ----------------------------------------------------------------------------- runs and policies
 
-def default_runs(task: str, algos: Sequence[str], roots: Sequence[Path] | None = None) -> list[Path]:
-    """One finished run per algorithm (its lowest seed) of ``task``: paper-scale runs under
-    results/runs/ first, else smoke ones under results/smoke/runs/."""
-    roots = [RESULTS, RESULTS / "smoke"] if roots is None else roots
+def default_runs(task: str, algos: Sequence[str], trees: Sequence[Path] | None = None) -> list[Path]:
+    """One finished run or policy export per algorithm (its lowest seed) of ``task``, from the
+    first of ``trees`` (folders of ``<task>/<algo>/seed<N>``) that holds one: by default
+    paper-scale runs under results/runs/, else smoke ones under results/smoke/runs/."""
+    trees = [RESULTS / "runs", RESULTS / "smoke" / "runs"] if trees is None else trees
     chosen = []
     for algo in algos:
-        for root in roots:
-            candidates = sorted((Path(root) / "runs" / task / algo).glob("seed*"),
+        for tree in trees:
+            candidates = sorted((Path(tree) / task / algo).glob("seed*"),
                                 key=lambda d: (len(d.name), d.name))
-            found = [d for d in candidates if run_status(d) == "complete"
-                     and (d / CHECKPOINT).exists()]
+            found = [d for d in candidates if (d / POLICY_FILE).exists()
+                     or (run_status(d) == "complete" and (d / CHECKPOINT).exists())]
             if found:
                 chosen.append(found[0])
                 break
@@ -389,7 +398,7 @@ SHORT_LABELS = {"mbmpc": "MB-MPC", "ac_mc": "MC-AC", "ac_td": "TD-AC",   # a pan
 
 def run_label(run: Path) -> str:
     try:
-        manifest = read_manifest(run) or {}
+        manifest = agent_manifest(run) or {}
     except DamagedRun:
         manifest = {}
     algo = manifest.get("algorithm", "?")
@@ -406,14 +415,14 @@ def trained(runs: Sequence[Path], env: Any) -> list[Contender]:
         except Exception as exc:  # not a run, another task's, missing checkpoint: say so, go on
             print(f"video: skipping run {run}: {exc}", file=sys.stderr)
             continue
-        out.append(Contender(run_label(Path(run)), agent_policy(agent, explore=False)))
+        out.append(Contender(run_label(Path(run)), agent_policy(agent, explore=False), str(run)))
     return out
 
 
 # ----------------------------------------------------------------------------- the two tasks
 
 def film_biped(env: Any, camera: Camera, runs: Sequence[Path], mass: float, angle: float,
-               every: int) -> Iterator[np.ndarray]:
+               every: int) -> tuple[Iterator[np.ndarray], list[Recording]]:
     w_max = float(env.action_space.high[0])
     contenders = [Contender("waist locked", LockedWaist()),
                   Contender("model-ZMP (classical)", ModelZmpController(max_velocity=w_max))]
@@ -452,11 +461,11 @@ def film_biped(env: Any, camera: Camera, runs: Sequence[Path], mass: float, angl
     d = env.params
     composer.plot = zmp_plot(feet, float(d["foot_length"]), float(d["foot_width"]),
                              composer.font_small)
-    return compose(recordings, composer, preroll)
+    return compose(recordings, composer, preroll), recordings
 
 
 def film_cart_table(env: Any, camera: Camera, runs: Sequence[Path], every: int,
-                    theta0_deg: float | None) -> Iterator[np.ndarray]:
+                    theta0_deg: float | None) -> tuple[Iterator[np.ndarray], list[Recording]]:
     contenders = [Contender("no force", lambda obs, info: np.zeros(1, dtype=np.float32)),
                   Contender("LQR (Eq. 6)", CartTableLQR(env.params, dt=env.dt))]
     contenders += trained(runs, env)
@@ -481,7 +490,7 @@ def film_cart_table(env: Any, camera: Camera, runs: Sequence[Path], every: int,
     layout = Layout(camera.resolution[0], camera.resolution[1], plot_h=90)
     composer = Composer(len(recordings), layout, header, None)
     composer.plot = tilt_plot(duration, 15.0, composer.font_small)
-    return compose(recordings, composer)
+    return compose(recordings, composer), recordings
 
 
 # ----------------------------------------------------------------------------- CLI
@@ -493,6 +502,11 @@ def parse(argv: list[str] | None = None) -> argparse.Namespace:
                    help="a trained run directory (repeat for several); default: one per "
                         "algorithm that make figure-13 (biped) or figure-9 (cart-table) left")
     p.add_argument("--no-runs", action="store_true", help="the classical policies only")
+    p.add_argument("--from", dest="source", choices=("results", "ledger"), default="results",
+                   help="where the default agents come from: the runs under results/ (default), "
+                        "or the policy exports of the evidence ledger (FROM; ledger/agents/)")
+    p.add_argument("--ledger", type=Path, default=LEDGER, metavar="DIR",
+                   help="the ledger --from ledger reads (default: the repo's ledger/)")
     p.add_argument("--ball-mass", type=float, default=None, help="kg (biped; default the scene's)")
     p.add_argument("--release-angle", type=float, default=None,
                    help="° above horizontal (biped; default the scene's)")
@@ -537,11 +551,16 @@ def main(argv: list[str] | None = None) -> int:
         runs = []
     else:
         # the paper's algorithms, and SAC (an extension, labelled so) where its runs exist
-        runs = default_runs(task.name, ("ddpg", "mbmpc", "sac") if biped else ("ddpg", "ppo", "mbmpc"))
+        trees = [Path(args.ledger) / "agents"] if args.source == "ledger" else None
+        runs = default_runs(task.name, ("ddpg", "mbmpc", "sac") if biped else ("ddpg", "ppo", "mbmpc"),
+                            trees)
         if not runs:
             made_by = "make figure-13" if biped else "make figure-9"
-            print(f"video: no trained {task.name} runs under results/runs or results/smoke/runs "
-                  f"(run {made_by} first): the classical policies only", file=sys.stderr)
+            where = (f"{trees[0]}" if trees else "results/runs or results/smoke/runs "
+                     f"(run {made_by} first)")
+            print(f"video: no trained {task.name} runs under {where}: the classical policies only",
+                  file=sys.stderr)
+    measurement = provenance.Measurement(_command(args, runs))
     sim = None if args.sim is None else Remote(args.sim, args.sim_keys)
     env = task.make_env(sim=sim, max_episode_steps=steps)
     try:
@@ -549,9 +568,9 @@ def main(argv: list[str] | None = None) -> int:
         if biped:
             mass = env.ball_mass if args.ball_mass is None else args.ball_mass
             angle = env.release_angle_deg if args.release_angle is None else args.release_angle
-            frames = film_biped(env, camera, runs, mass, angle, every)
+            frames, recordings = film_biped(env, camera, runs, mass, angle, every)
         else:
-            frames = film_cart_table(env, camera, runs, every, args.theta0)
+            frames, recordings = film_cart_table(env, camera, runs, every, args.theta0)
     finally:
         env.close()  # every picture is taken by now: composing needs no server
     fps = 1.0 / (env.dt * every)
@@ -574,9 +593,64 @@ def main(argv: list[str] | None = None) -> int:
     print(f"video: {count} frames of {shape[1]}x{shape[0]} at {fps:g} fps; {camera.pictures} "
           f"pictures, {per_picture:.0f} ms each over the wire; "
           f"{time.perf_counter() - t_start:.0f} s in all", file=sys.stderr)
-    for path in written:
+    record = out / f"{stem}.json"
+    write_record(record, measurement, task.name, recordings)
+    for path in [*written, record]:
         print(f"video: wrote {path} ({os.path.getsize(path) / 1e6:.2f} MB)")
     return 0
+
+
+def _command(args: argparse.Namespace, runs: Sequence[Path]) -> str:
+    """The command that films these panels again (the video's record)."""
+    chosen = " ".join(f"--run {r}" for r in runs) if args.run is not None else (
+        "--no-runs" if args.no_runs else f"--from {args.source}")
+    given = [f"--{name.replace('_', '-')} {getattr(args, name)}"
+             for name in ("ball_mass", "release_angle", "theta0", "steps", "every", "resolution")
+             if getattr(args, name) is not None]
+    return " ".join(["python -m reproduction video --task", args.task, chosen, *given])
+
+
+def _shown(source: str) -> str:
+    """A panel's source as the docs show it: inside the repo, relative to it."""
+    path = Path(source)
+    return str(path.relative_to(REPO)) if source and path.is_relative_to(REPO) else source
+
+
+def write_record(path: Path, measurement: provenance.Measurement, task: str,
+                 recordings: Sequence[Recording]) -> None:
+    """``video-<task>.json``: who filmed it, where and how (the provenance record), the impact,
+    and each panel's policy, where it was loaded from and how its episode ended: what the
+    docs say of the video, kept beside it (the GIF's bytes vary with the font libraries)."""
+    hit = recordings[0].reset_info if recordings else {}
+    panels = [{"label": r.label, "source": _shown(r.source), "steps": r.steps,
+               "fell_at_s": None if r.fell_at is None else round(r.fell_at, 4),
+               "end_time_s": round(r.end_time, 4)} for r in recordings]
+    impact = {k: hit[k] for k in ("ball_mass", "release_angle_deg", "impact_momentum", "hit_time")
+              if k in hit}
+    path.write_text(json.dumps(dict(measurement.record(), task=task, impact=impact, panels=panels),
+                               indent=1, sort_keys=True, default=float) + "\n")
+
+
+def docs_lines(root: Path, task: str = "biped") -> list[str]:
+    """The newest published video record of ``task`` (``make video``, then ``make publish``):
+    who filmed it, and how each panel's episode ended."""
+    records = [json.loads(p.read_text()) for p in [root / f"video-{task}.json",
+                                                   *sorted(root.glob(f"also/*/video-{task}.json"))]
+               if p.exists()]
+    if not records:
+        return [f"(no video of {task} in the ledger yet: `make video`, then `make publish`)"]
+    newest = max(records, key=lambda r: r["started_unix"])
+    impact = newest.get("impact", {})
+    lines = [provenance.sentence(newest, ":"), ""]
+    if impact.get("impact_momentum") is not None:
+        lines += [f"The ball ({impact['ball_mass']:g} kg, released {impact['release_angle_deg']:g}° "
+                  f"above horizontal) hits at {impact['hit_time']:.2f} s with "
+                  f"{impact['impact_momentum']:.1f} N·s; then, panel by panel:", ""]
+    return lines + markdown_table(
+        ["panel", "from", "end of its episode"],
+        [[p["label"], f"`{p['source']}`" if p["source"] else "controller",
+          f"falls at {p['fell_at_s']:.2f} s" if p["fell_at_s"] is not None
+          else f"stands to {p['end_time_s']:.2f} s"] for p in newest["panels"]])
 
 
 if __name__ == "__main__":
