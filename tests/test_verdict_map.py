@@ -149,6 +149,10 @@ def test_smoke_map_end_to_end(smoke_cart_table_pipeline):
     assert lqr[("scene=light", "cart-table-1")] < lqr[("default", "cart-table-1")] - 10
     light = runs.run_dir(tmp_path / "verdict-map" / "scene=light" / "smoke", "cart-table-1", "pg", 1)
     assert (light / "run.json").exists()
+    # the docs' block reads the same tables back, saying how much of the whole map they hold
+    said = vm.docs_lines(root)
+    assert said[0].startswith(f"- {len(configs)} of the {len(vm.configurations())} configurations")
+    assert "#### What flips a verdict" in said and any(c in "\n".join(said) for c in claims)
     # a second call reuses every run
     again = _map("--scale", "smoke", "--configs", ",".join(configs), root=tmp_path, timeout=300)
     assert again.returncode == 0 and "(0 to make)" in again.stdout, again.stdout[-2000:]

@@ -52,6 +52,8 @@ Generators:
   which cells; the report's matrix, change of simulator and headline; one paragraph);
 - ``video task=biped``: the newest published ``make video``: who filmed it, the impact, how each
   panel's episode ended;
+- ``verdict-map``: the verdict map the ledger holds, as its report has it, with how many of the
+  configurations are in;
 - ``demo``: what the newest published ``make demo`` printed, with its machine;
 - ``crosscheck tasks=biped,cart-table-2``: the Stable-Baselines3 grid on those tasks as far as
   the ledger holds it (how much is in, final scores beside ours, verdicts).
@@ -81,7 +83,7 @@ from ..report import diff, stats
 from ..report.tables import markdown_table
 from . import (ablation, crosscheck, demo, engine_gap, extensions, fall_probability,
                figure_targets, numerals, pendulum_check, profile_gap, protocol, transfer,
-               video)
+               verdict_map, video)
 from .figure_targets import SCORE_FIGURES, TARGETS
 
 DOCUMENTS = ("README.md", "docs/*.md", "ledger/README.md")
@@ -386,6 +388,7 @@ GENERATORS: dict[str, Callable[..., list[str]]] = {"verdicts": _verdicts,
                                                    "pendulum-check": pendulum_check.docs_lines,
                                                    "demo": demo.docs_lines,
                                                    "video": video.docs_lines,
+                                                   "verdict-map": verdict_map.docs_lines,
                                                    "extension": _extension}
 
 

@@ -416,6 +416,38 @@ def summary_lines(table: pd.DataFrame, configs: list[Configuration]) -> tuple[li
 def report(table: pd.DataFrame, learn: pd.DataFrame, configs: list[Configuration], out: Path,
            header: list[str]) -> Path:
     out.mkdir(parents=True, exist_ok=True)
+    path = out / "verdict-map.md"
+    path.write_text("\n".join(report_lines(table, learn, configs, header)) + "\n")
+    table.to_csv(out / "verdict-map.csv", index=False)
+    if len(learn):
+        learn.to_csv(out / "verdict-map-learnability.csv", index=False)
+    heatmap(table, configs, out)
+    return path
+
+
+def docs_lines(root: Path) -> list[str]:
+    """The map the ledger holds (``verdict-map.csv`` and its learnability table, published from
+    a ``make verdict-map``), as its report has it, with how many of the file's configurations
+    are in: the grid accumulates, a configuration at a time."""
+    path = root / "verdict-map.csv"
+    if not path.exists():
+        return ["(no verdict map in the ledger yet: `make verdict-map`, then `make publish`)"]
+    table = pd.read_csv(path)
+    learn_path = root / "verdict-map-learnability.csv"
+    learn = pd.read_csv(learn_path) if learn_path.exists() else pd.DataFrame()
+    every = configurations()
+    held = [c for c in every if c.name in set(table.configuration)]
+    runs_per_claim = table.groupby("configuration")["runs"].max()
+    header = [f"{len(held)} of the {len(every)} configurations of `paper_figures/unknowns.yaml` "
+              "are in the ledger: " + ", ".join(f"`{c.name}` (at most {runs_per_claim[c.name]:.0f} "
+                                                "runs per claim)" for c in held)]
+    return [line.replace("## ", "#### ", 1) if line.startswith("## ") else line
+            for line in report_lines(table, learn, held, header)[2:]]
+
+
+def report_lines(table: pd.DataFrame, learn: pd.DataFrame, configs: list[Configuration],
+                 header: list[str]) -> list[str]:
+    """The map's report: the grid of verdicts, what flips one, per claim, learnability."""
     names = [c.name for c in configs]
     md = ["# The verdict map: each claim under each reading of what the paper leaves out", ""]
     md += [f"- {h}" for h in header]
@@ -460,13 +492,7 @@ def report(table: pd.DataFrame, learn: pd.DataFrame, configs: list[Configuration
                    "budget."]
     md += ["", "## Configurations", ""]
     md += [f"- `{c.name}` ({c.kind}): {c.why}" for c in configs]
-    path = out / "verdict-map.md"
-    path.write_text("\n".join(md) + "\n")
-    table.to_csv(out / "verdict-map.csv", index=False)
-    if len(learn):
-        learn.to_csv(out / "verdict-map-learnability.csv", index=False)
-    heatmap(table, configs, out)
-    return path
+    return md
 
 
 # ----------------------------------------------------------------------------- command
