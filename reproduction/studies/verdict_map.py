@@ -425,10 +425,13 @@ def report(table: pd.DataFrame, learn: pd.DataFrame, configs: list[Configuration
     return path
 
 
-def docs_lines(root: Path) -> list[str]:
+def docs_lines(root: Path, part: str = "report") -> list[str]:
     """The map the ledger holds (``verdict-map.csv`` and its learnability table, published from
-    a ``make verdict-map``), as its report has it, with how many of the file's configurations
-    are in: the grid accumulates, a configuration at a time."""
+    a ``make verdict-map``), as its report has it (``part=report``), or only how many of the
+    file's configurations are in (``part=status``): the grid accumulates, a configuration at a
+    time."""
+    if part not in ("report", "status"):
+        raise protocol.BadArguments(f"verdict-map: no part {part!r}; known parts: report, status")
     path = root / "verdict-map.csv"
     if not path.exists():
         return ["(no verdict map in the ledger yet: `make verdict-map`, then `make publish`)"]
@@ -441,6 +444,8 @@ def docs_lines(root: Path) -> list[str]:
     header = [f"{len(held)} of the {len(every)} configurations of `paper_figures/unknowns.yaml` "
               "are in the ledger: " + ", ".join(f"`{c.name}` (at most {runs_per_claim[c.name]:.0f} "
                                                 "runs per claim)" for c in held)]
+    if part == "status":
+        return [header[0] + "."]
     return [line.replace("## ", "#### ", 1) if line.startswith("## ") else line
             for line in report_lines(table, learn, held, header)[2:]]
 
