@@ -98,7 +98,7 @@ def baseline_episodes(root: Path, run_specs: list, sim: str | None = None,
         for (task_name, steps, option_list, physics), seeds in wanted.items():
             task = TASKS[task_name]
             options = env_options(list(option_list))
-            where = (task_name, sim, engine or "pybullet", steps, option_list, physics)
+            where = (task_name, str(sim or ""), engine or "pybullet", steps, option_list, physics)
             env = None if where in _SCENES else _make_env(task, sim, engine, steps, options, physics)
             try:
                 if env is not None:
