@@ -440,10 +440,10 @@ def docs_lines(root: Path, part: str = "report") -> list[str]:
     learn = pd.read_csv(learn_path) if learn_path.exists() else pd.DataFrame()
     every = configurations()
     held = [c for c in every if c.name in set(table.configuration)]
-    runs_per_claim = table.groupby("configuration")["runs"].max()
+    seeds = table.groupby("configuration")["runs"].max()   # runs per (task, algorithm)
     header = [f"{len(held)} of the {len(every)} configurations of `paper_figures/unknowns.yaml` "
-              "are in the ledger: " + ", ".join(f"`{c.name}` (at most {runs_per_claim[c.name]:.0f} "
-                                                "runs per claim)" for c in held)]
+              "are in the ledger: " + ", ".join(f"`{c.name}` ({seeds[c.name]:.0f} runs per task "
+                                                "and algorithm)" for c in held)]
     if part == "status":
         return [header[0] + "."]
     return [line.replace("## ", "#### ", 1) if line.startswith("## ") else line
