@@ -401,7 +401,8 @@ PICTURES = {"figure-9.png": ("figure-9", ("figure-9.csv", "figure-9-overlay.csv"
             "figure-13.png": ("figure-13", ("figure-13.csv", "figure-13-overlay.csv")),
             "figure-13-extended.png": ("figure-13-extended", ("figure-13-extended.csv",)),
             "fall-probability.png": ("fall-probability", ("fall-probability.csv",)),
-            "pendulum-check.png": ("pendulum-check", ("pendulum-check.csv",))}
+            "pendulum-check.png": ("pendulum-check", ("pendulum-check.csv",)),
+            "transfer.png": ("transfer", ("transfer.csv",))}
 DRAWING_STUDIES = {"fall-probability": fall_probability.main, "pendulum-check": pendulum_check.main,
                    "transfer": transfer.main}   # the studies among PICTURES' commands
 IMG = "docs/img"
