@@ -485,8 +485,9 @@ def summary_lines(rows: list[dict]) -> list[str]:
     for name, words in (("mass-10", "10 % lighter links"), ("mass+10", "10 % heavier links")):
         d = shift(name)
         if d:
-            parts.append(f"{words} change the falls of the {len(d)} standing strategies by "
-                         f"{min(d):+.2f} to {max(d):+.2f}")
+            lo, hi = f"{min(d):+.2f}", f"{max(d):+.2f}"
+            by = lo if lo == hi else f"{lo} to {hi}"
+            parts.append(f"{words} change the falls of the {len(d)} standing strategies by {by}")
     others = [p.name for p in perts if p.name not in ("nominal", "mass-10", "mass+10")]
     if others:
         said = [f"{p} {k} of {n}" for p in others for k, n in [_outcomes_changed(rows, p)] if n]
