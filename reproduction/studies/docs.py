@@ -399,6 +399,7 @@ GENERATORS: dict[str, Callable[..., list[str]]] = {"verdicts": _verdicts,
 # vary with the font libraries, a table's do not).
 PICTURES = {"figure-9.png": ("figure-9", ("figure-9.csv", "figure-9-overlay.csv")),
             "figure-13.png": ("figure-13", ("figure-13.csv", "figure-13-overlay.csv")),
+            "figure-9-extended.png": ("figure-9-extended", ("figure-9-extended.csv",)),
             "figure-13-extended.png": ("figure-13-extended", ("figure-13-extended.csv",)),
             "fall-probability.png": ("fall-probability", ("fall-probability.csv",)),
             "pendulum-check.png": ("pendulum-check", ("pendulum-check.csv",)),
