@@ -53,7 +53,10 @@ MERGED = {reference.CACHE: (reference.KEY, None),
           "fall-probability.csv": (fall_probability.MERGE_KEY,
                                    {"checkpoint": fall_probability.run_identity}),
           "transfer.csv": (transfer.MERGE_KEY, {"checkpoint": fall_probability.run_identity},
-                           ("cell_wall_s",))}
+                           ("cell_wall_s",)),
+          # the verdict map grows a configuration at a time: a claim's verdict per configuration
+          "verdict-map.csv": (["configuration", "claim"], None),
+          "verdict-map-learnability.csv": (["configuration", "task"], None)}
 
 
 def in_scale(rel: Path, scale: str) -> bool:
