@@ -378,6 +378,25 @@ def test_a_transfer_cell_timed_again_is_the_same_cell(tmp_path):
     assert ledger.merge_rows(src, dest, *key).outcome == "beside" and len(pd.read_csv(dest)) == 2
 
 
+def test_a_verdict_map_grows_a_configuration_at_a_time(tmp_path):
+    """The verdict map's rows merge by (configuration, claim): the same map again, empty margins
+    included, is already there; a new configuration's rows are added."""
+    import pandas as pd
+
+    from reproduction.studies.publish import MERGED
+
+    rows = [{"configuration": "default", "claim": "f9-a", "verdict": "reproduced", "margin": 0.5},
+            {"configuration": "default", "claim": "f13-b", "verdict": "not testable",
+             "margin": float("nan")}]
+    dest, src = tmp_path / "ledger" / "verdict-map.csv", tmp_path / "verdict-map.csv"
+    dest.parent.mkdir()
+    pd.DataFrame(rows).to_csv(dest, index=False)
+    pd.DataFrame(rows + [dict(rows[0], configuration="scene=light")]).to_csv(src, index=False)
+    key = MERGED["verdict-map.csv"]
+    assert ledger.merge_rows(src, dest, *key).outcome == "added" and len(pd.read_csv(dest)) == 3
+    assert ledger.merge_rows(src, dest, *key).outcome == "already"
+
+
 def test_two_files_of_one_folder_go_beside_their_first_copies(tmp_path):
     """Study outputs at the top of the ledger each keep their own copies beside them: a second
     file's other data goes under the same ``also/<k>/`` folder as the first's, never over it."""

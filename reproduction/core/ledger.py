@@ -201,8 +201,10 @@ def merge_rows(src: Path, dest: Path, key: list[str],
     both = joined[joined["_merge"] == "both"]
     values = [c for c in mine.columns
               if c not in key and c not in ignore and f"{c}_ledger" in both.columns]
-    # (a left join turns the ledger's integer columns to floats: compare in the source's types)
-    clash = any((both[c] != both[f"{c}_ledger"].astype(both[c].dtype)).any() for c in values)
+    # (a left join turns the ledger's integer columns to floats: compare in the source's types;
+    # an empty cell on both sides, a claim's margin where it is not testable, is the same value)
+    clash = any(((both[c] != (theirs_c := both[f"{c}_ledger"].astype(both[c].dtype)))
+                 & ~(both[c].isna() & theirs_c.isna())).any() for c in values)
     if clash:
         added = add_file(src, dest)
         return Added(added.path, added.outcome,
