@@ -65,9 +65,10 @@ def _make_env(task, sim: str | None, engine: str | None, steps: int, options: di
                          **options)   # the default: whatever the server runs, as before
 
 
-def _run_missing(env, task, todo: list[tuple[int, int]], known: dict, progress, keep) -> None:
+def _run_missing(env, task, todo: list[tuple[int, int]], known: dict, progress) -> list[tuple]:
     """Each baseline policy's episodes of ``todo`` that ``known`` lacks, run on ``env`` and
-    put in ``known``; ``keep(role, seed, episode, policy name, episode)`` for each."""
+    put in ``known``; returns them as (role, seed, episode, policy name, episode)."""
+    ran = []
     for role, (name, policy) in baseline_policies(task.family.name, env).items():
         missing = [(sd, ep) for sd, ep in todo if (role, sd, ep) not in known]
         if missing:
@@ -75,7 +76,8 @@ def _run_missing(env, task, todo: list[tuple[int, int]], known: dict, progress, 
         for sd, ep in missing:
             episode = run_episode(env, policy, seed=episode_seed(sd, ep) if sd else None)
             known[(role, sd, ep)] = (name, episode.steps, episode.score)
-            keep(role, sd, ep, name, episode)
+            ran.append((role, sd, ep, name, episode))
+    return ran
 
 
 def baseline_episodes(root: Path, run_specs: list, sim: str | None = None,
@@ -112,11 +114,11 @@ def baseline_episodes(root: Path, run_specs: list, sim: str | None = None,
                     if task.random_start else [(0, 0)]       # one episode stands for all
                 if any((role, sd, ep) not in known for role in ROLES for sd, ep in todo):
                     env = env or _make_env(task, sim, engine, steps, options, physics)
-                    _run_missing(env, task, todo, known, progress, lambda role, sd, ep, name, e:
-                                 fresh.append({"role": role, "task": task_name, "engine": eng,
-                                               "scene": scene, "max_episode_steps": steps,
-                                               "seed": sd, "episode": ep, "policy": name,
-                                               "steps": e.steps, "score": e.score}))
+                    fresh += [{"role": role, "task": task_name, "engine": eng, "scene": scene,
+                               "max_episode_steps": steps, "seed": sd, "episode": ep,
+                               "policy": name, "steps": e.steps, "score": e.score}
+                              for role, sd, ep, name, e in _run_missing(env, task, todo, known,
+                                                                        progress)]
                 for role in ROLES:
                     for sd, n in seeds.items():
                         running = None

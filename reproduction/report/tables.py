@@ -38,3 +38,8 @@ def markdown_table(header: Sequence[str], rows: Iterable[Sequence[object]]) -> l
             raise ValueError(f"table row {i} has {len(cells)} cells, the header has {n}: {cells!r}")
         lines.append(_line(cells))
     return lines
+
+
+def demote_headings(lines: Iterable[str]) -> list[str]:
+    """A report's ``##`` sections as ``####``, to sit inside a section of the docs."""
+    return [line.replace("## ", "#### ", 1) if line.startswith("## ") else line for line in lines]

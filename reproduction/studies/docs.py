@@ -80,7 +80,7 @@ from ..core import ledger as ledger_core
 from ..core import provenance, reference, runs
 from ..core.runs import LEDGER, REPO
 from ..report import diff, stats
-from ..report.tables import markdown_table
+from ..report.tables import demote_headings, markdown_table
 from . import (ablation, crosscheck, demo, engine_gap, extensions, fall_probability,
                figure_targets, numerals, pendulum_check, profile_gap, protocol, transfer,
                verdict_map, video)
@@ -348,8 +348,7 @@ def _crosscheck(ledger: Path, tasks: str) -> list[str]:
     """The Stable-Baselines3 grid on ``tasks`` as far as the ledger holds it: how much is in,
     each agent's final scores beside ours, the verdicts (``crosscheck.sections``)."""
     job_list = crosscheck.jobs("paper", tasks=tasks.split(","))
-    return [line.replace("## ", "#### ", 1) if line.startswith("## ") else line
-            for line in crosscheck.sections(ledger, "paper", job_list)]
+    return demote_headings(crosscheck.sections(ledger, "paper", job_list))
 
 
 def _extension(ledger: Path, group: str) -> list[str]:
@@ -364,8 +363,7 @@ def _extension(ledger: Path, group: str) -> list[str]:
         baselines, _ = reference.baseline_episodes(cache, specs, progress=lambda _m: None)
     held = df[["task", "algorithm", "seed"]].drop_duplicates()
     lines = [f"The ledger holds {len(held)} of the group's {len(specs)} runs.", ""]
-    return lines + [line.replace("## ", "#### ", 1) if line.startswith("## ") else line
-                    for line in extensions.task_lines(extensions.run_rows(df), baselines)]
+    return lines + demote_headings(extensions.task_lines(extensions.run_rows(df), baselines))
 
 
 GENERATORS: dict[str, Callable[..., list[str]]] = {"verdicts": _verdicts,

@@ -60,7 +60,7 @@ from ..core.shipping import RunRef
 from ..execute.interface import Executor
 from ..report import verdicts
 from ..report.stats import N_BOOTSTRAP, wilson_interval
-from ..report.tables import markdown_table
+from ..report.tables import demote_headings, markdown_table
 from . import protocol
 from .fall_probability import sweep
 
@@ -442,8 +442,7 @@ def _outcomes_changed(rows: list[dict], perturbation: str) -> tuple[int, int]:
     scene's (same strategy, checkpoint, engine and impact), and that cell's size."""
     outcome: dict[tuple, dict[tuple, int]] = {}
     for r in rows:
-        cell = (r["strategy"], r["trained_on"], r["checkpoint"], r["evaluated_on"], r["perturbation"])
-        outcome.setdefault(cell, {})[(r["ball_mass"], r["release_angle_deg"])] = int(r["fallen"])
+        outcome.setdefault(_row_key(r), {})[(r["ball_mass"], r["release_angle_deg"])] = int(r["fallen"])
     worst = (0, 0)
     for (s, t, c, e, p), mine in outcome.items():
         nominal = outcome.get((s, t, c, e, "nominal"))
@@ -516,8 +515,7 @@ def docs_lines(root: Path, part: str) -> list[str]:
         raise protocol.BadArguments(f"transfer: no part {part!r}; known parts: source, report, "
                                     "summary")
     engines, perts = _present(rows)
-    return [line.replace("## ", "#### ", 1) if line.startswith("## ") else line
-            for line in report_lines(rows, engines, perts, "paper")[2:]]
+    return demote_headings(report_lines(rows, engines, perts, "paper")[2:)]
 
 
 def _heatmap(table: dict, keys: list, cols: list, path: Path) -> None:

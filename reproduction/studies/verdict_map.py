@@ -43,7 +43,7 @@ from ..core import reference, runs, variants
 from ..execute import pipeline
 from ..execute.jobs import take_back_sigint
 from ..report import diff
-from ..report.tables import markdown_table
+from ..report.tables import demote_headings, markdown_table
 from . import protocol
 
 UNKNOWNS = diff.PAPER_FIGURES / "unknowns.yaml"
@@ -446,8 +446,7 @@ def docs_lines(root: Path, part: str = "report") -> list[str]:
                                                 "and algorithm)" for c in held)]
     if part == "status":
         return [header[0] + "."]
-    return [line.replace("## ", "#### ", 1) if line.startswith("## ") else line
-            for line in report_lines(table, learn, held, header)[2:]]
+    return demote_headings(report_lines(table, learn, held, header)[2:)]
 
 
 def report_lines(table: pd.DataFrame, learn: pd.DataFrame, configs: list[Configuration],
