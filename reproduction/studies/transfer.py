@@ -515,7 +515,7 @@ def docs_lines(root: Path, part: str) -> list[str]:
         raise protocol.BadArguments(f"transfer: no part {part!r}; known parts: source, report, "
                                     "summary")
     engines, perts = _present(rows)
-    return demote_headings(report_lines(rows, engines, perts, "paper")[2:)]
+    return demote_headings(report_lines(rows, engines, perts, "paper")[2:])
 
 
 def _heatmap(table: dict, keys: list, cols: list, path: Path) -> None:

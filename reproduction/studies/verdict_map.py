@@ -446,7 +446,7 @@ def docs_lines(root: Path, part: str = "report") -> list[str]:
                                                 "and algorithm)" for c in held)]
     if part == "status":
         return [header[0] + "."]
-    return demote_headings(report_lines(table, learn, held, header)[2:)]
+    return demote_headings(report_lines(table, learn, held, header)[2:])
 
 
 def report_lines(table: pd.DataFrame, learn: pd.DataFrame, configs: list[Configuration],
