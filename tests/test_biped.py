@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 
 import numpy as np
 import pytest
@@ -463,6 +464,11 @@ def test_transfer_matrix_smoke(tmp_path):
     assert {(r["strategy"], r["trained_on"]) for r in rows} == {("locked", "–"), ("ddpg", "pybullet")}
     report = (out / "transfer.md").read_text()
     assert "| locked | – | " in report and "Degrades least" in report and "mujoco / delay" in report
+    # the headline lists the standing strategies first: the locked waist always stands
+    headline = report.split("## Headline")[1]
+    standing = re.findall(r"^\|[^\n]* \| (yes|no) \|$", headline, flags=re.M)
+    assert len(standing) == 2 and standing == sorted(standing, reverse=True)
+    assert re.search(r"\| locked \| – \| [^\n]* \| yes \|", headline)
     assert "| ddpg | pybullet | pybullet | mujoco | " in report  # the change of simulator
     assert "Incomplete" not in report
     assert (out / "transfer.png").stat().st_size > 0

@@ -18,11 +18,14 @@ from client.run_dir import git_commit, machine
 
 
 class Measurement:
-    """Started when made; ``record()`` when the measurement is done."""
+    """Started when made; ``record()`` when the measurement is done. The commit is read when it
+    starts: the code that measured is the code this process loaded, even if the checkout moves
+    on (a `git pull` in the clone) while a long measurement runs."""
 
     def __init__(self, command: str) -> None:
         self.command = command
         self.started, self.t0, self.load_before = time.time(), time.monotonic(), os.getloadavg()
+        self.git_commit = git_commit()
 
     def record(self) -> dict[str, Any]:
         return {"started": time.strftime("%Y-%m-%dT%H:%M:%S%z", time.localtime(self.started)),
@@ -30,7 +33,7 @@ class Measurement:
                 "wall_s": round(time.monotonic() - self.t0, 1),
                 "load_before": [round(x, 2) for x in self.load_before],
                 "load_after": [round(x, 2) for x in os.getloadavg()],
-                "machine": machine(), "git_commit": git_commit(), "command": self.command}
+                "machine": machine(), "git_commit": self.git_commit, "command": self.command}
 
     def write(self, path: Path) -> dict[str, Any]:
         """The record, written as JSON to ``path`` (and returned)."""

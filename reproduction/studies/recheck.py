@@ -143,7 +143,7 @@ def _main(args: argparse.Namespace) -> int:
     source = runs.scale_root(args.scale, args.ledger)
     if args.export_agents:
         args.episodes = 10 ** 9                     # every episode: spec_of cuts to the run's
-    here = machine()
+    here, here_commit = machine(), _short(git_commit())   # the code this process loaded
     rows, todo = [], []
     for name in args.runs:
         d = source / "runs" / name
@@ -180,7 +180,7 @@ def _main(args: argparse.Namespace) -> int:
                          "ledger_cpu": _made_on(d, meta),
                          "ledger_commit": _short(meta.get("git_commit")),
                          "here_cpu": here.get("cpu_id") or here["cpu"],
-                         "here_commit": _short(git_commit()), "here_kernels": kernels})
+                         "here_commit": here_commit, "here_kernels": kernels})
     order = {name: i for i, name in enumerate(args.runs)}
     rows.sort(key=lambda r: order[r["run"]])
     out = protocol.output_root(args)

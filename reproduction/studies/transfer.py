@@ -416,16 +416,21 @@ def report_lines(rows: list[dict], engines: list[str], perturbations: list[Pertu
         ranked.append((deg, s, t, k / n))
     # least degradation first; ties: the one that falls less at home first
     ranked = verdicts.least_degraded([(r[0], r[3], r) for r in ranked])
-    lines += markdown_table(["strategy", "trained on", "nominal at home", "worst", "degradation"],
-                            [[s, t, f"{nom:.2f}", f"{nom + deg:.2f}", f"{deg:+.2f}"]
-                             for deg, s, t, nom in ranked])
     candidates = [r for r in ranked if _better_than_doing_nothing(table, r[1], r[2], engines)]
+    # the standing strategies first: one that falls on every impact "degrades" by nothing, and
+    # at the top of the table it would read as the most robust
+    rest = [r for r in ranked if r not in candidates]
+    lines += markdown_table(["strategy", "trained on", "nominal at home", "worst", "degradation",
+                             "standing"],
+                            [[s, t, f"{nom:.2f}", f"{nom + deg:.2f}", f"{deg:+.2f}", standing]
+                             for group, standing in ((candidates, "yes"), (rest, "no"))
+                             for deg, s, t, nom in group])
     if candidates:
         deg, s, t, nom = candidates[0]
         lines += ["", f"Degrades least: **{s}**{'' if t == '–' else f' (trained on {t})'}, "
                       f"{deg:+.2f} from its nominal {nom:.2f}. Candidates: the locked waist and "
-                      "every strategy that falls less than it at home (one that falls more, or "
-                      "on every impact, has nothing to lose)."]
+                      "every strategy that falls less than it at home (*standing*; one that "
+                      "falls more, or on every impact, has nothing to lose)."]
     return lines
 
 
