@@ -29,6 +29,8 @@ Generators:
   (a ledger table transcribed from the docs of an earlier commit) and on the ledger's runs;
 - ``figure-runs group=cart-table|biped``: per task, the do-nothing and classical policies and
   each algorithm's runs: final score, how many final episodes last the full episode, their length;
+- ``reference-scores group=cart-table``: per task, the do-nothing and classical policies' mean
+  score and their episodes' lengths, in one sentence;
 - ``table1``: the values the biped's hyperparameter files take from Table 1 (read from the
   files, the one place they live);
 - ``ledger-runs``: what the ledger holds, per group of runs, with the machines and commits;
@@ -248,6 +250,31 @@ def _figure_runs(ledger: Path, group: str) -> list[str]:
                            "mean length of the final episodes (steps)"], rows)
 
 
+def _reference_scores(ledger: Path, group: str) -> list[str]:
+    """One sentence per task of the figure group: the do-nothing and classical policies' mean
+    score over the starts of the figures' episodes, and how long their episodes last (the
+    ceiling and the floor a learner is read against)."""
+    specs = runs.specs(group, "paper")
+    with reference.read_only_cache(ledger) as cache:
+        baselines, note = reference.baseline_episodes(cache, specs, progress=lambda _m: None)
+    if baselines is None:
+        return [f"(no reference scores in the ledger: {note})"]
+    step_s = 0.01                                   # one env step: the paper's 10 ms
+    parts = []
+    for task in dict.fromkeys(s.task for s in specs):
+        starts = baselines[baselines.task == task]
+        said = []
+        for role, b in starts.groupby("role", sort=False):
+            lo, hi = int(b["steps"].min()), int(b["steps"].max())
+            lasts = (f"every episode {lo} steps ({lo * step_s:.2f} s)" if lo == hi else
+                     f"episodes of {lo}–{hi} steps ({lo * step_s:.2f}–{hi * step_s:.2f} s)")
+            said.append(f"{b['policy'].iloc[0]} ({role}) {b['score'].mean():.1f}, {lasts}")
+        n = starts.groupby("role").size().max()
+        parts.append(f"{task}, the mean over the {n} episodes of its runs: " + "; ".join(said))
+    return ["Reference scores in the ledger (`ledger/baseline-episodes.csv`, each policy on the "
+            "starts of the figures' episodes): " + ". ".join(parts) + "."]
+
+
 def _table1(_ledger: Path) -> list[str]:
     """The values the biped's hyperparameter files take from the paper's Table 1, as the files
     hold them (not the ledger: the files are the one place they live)."""
@@ -372,6 +399,7 @@ GENERATORS: dict[str, Callable[..., list[str]]] = {"verdicts": _verdicts,
                                                    "bench": _bench,
                                                    "physics-wall-times": _physics_wall_times,
                                                    "figure-runs": _figure_runs,
+                                                   "reference-scores": _reference_scores,
                                                    "crosscheck": _crosscheck,
                                                    "ledger-runs": _ledger_runs,
                                                    "table1": _table1,
