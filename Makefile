@@ -4,7 +4,7 @@ VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: venv test test-fast test-durations demo bench clean
+.PHONY: venv test test-fast test-durations demo scene-facts bench clean
 
 venv: $(STAMP)
 
@@ -51,6 +51,11 @@ test-durations: $(EXTRAS_STAMP)
 
 demo: $(STAMP)
 	$(PY) -m reproduction demo
+
+# The cart-table's physical facts the docs argue from (engine agreement, the LQR, no force):
+# seconds, into results/scene-facts.csv for make publish (docs/engines.md, docs/decisions.md).
+scene-facts: $(STAMP)
+	$(PY) -m reproduction scene-facts
 
 # Speed, side by side (docs/results.md, Measured speed): every benchmark, or BENCHES="bench_biped ...";
 # each output is kept with its machine and load in results/bench/ for make publish.

@@ -13,8 +13,8 @@ import sys
 from types import ModuleType
 
 from .studies import (ablation, crosscheck, demo, docs, engine_gap, fall_probability,
-                      figure_targets, pendulum_check, publish, recheck, transfer, verdict_map,
-                      video)
+                      figure_targets, pendulum_check, publish, recheck, scene_facts, transfer,
+                      verdict_map, video)
 
 STUDIES: dict[str, ModuleType] = {
     "ablation": ablation,
@@ -26,6 +26,7 @@ STUDIES: dict[str, ModuleType] = {
     "pendulum-check": pendulum_check,
     "publish": publish,
     "recheck": recheck,
+    "scene-facts": scene_facts,
     "transfer": transfer,
     "verdict-map": verdict_map,
     "video": video,

@@ -28,11 +28,12 @@ from sim_server.scenes.cart_table_params import CartTableParams
 from sim_server.scenes.cart_table_pybullet import PybulletCartTable
 from sim_server.scenes.cart_table_reference import ReferenceCartTable
 
+from reproduction.studies.scene_facts import FORCE_STEPS, balance, trajectory
+
 DT = 0.01  # s, the paper's step
 PIVOT, TABLE, SLIDER, CART = 0, 1, 2, 3
 TOL_THETA, TOL_X = 1e-3, 1e-3  # rad, m (see module docstring)
 TOL_MUJOCO = 1e-9  # rad and m: the same scheme and step as the reference, so rounding only
-FIFTEEN = math.radians(15.0)
 
 
 def _mujoco_cart_table(**kwargs):
@@ -55,29 +56,14 @@ def engine(request):
     e.close()
 
 
-def run(engine, theta0: float, forces, x0: float = 0.0) -> np.ndarray:
-    """States (θ, θ̇, x, ẋ) after each pass, force forces[k] during pass k; scene restored."""
-    engine.set_joint_position(PIVOT, theta0)
-    engine.set_joint_position(SLIDER, x0)
-    engine.start()
-    out = []
-    for f in forces:
-        engine.set_joint_target_force(SLIDER, f)
-        engine.step(DT)
-        out.append(engine.cart_table_state())
-    engine.stop()
-    return np.array(out)
-
-
-STEPS = [5.0] * 20 + [-5.0] * 20 + [5.0] * 20 + [-5.0] * 20 + [0.0] * 20  # N, 1 s
 
 
 @pytest.mark.parametrize("name, make, tol", COMPARED, ids=[c[0] for c in COMPARED])
 @pytest.mark.parametrize("profile", ["zero", "steps"])
 def test_engines_agree_over_one_second(profile, name, make, tol):
-    forces = [0.0] * 100 if profile == "zero" else STEPS
-    ref = run(ReferenceCartTable(), math.radians(1.0), forces)
-    other = run(make(), math.radians(1.0), forces)
+    forces = [0.0] * 100 if profile == "zero" else FORCE_STEPS
+    ref = trajectory(ReferenceCartTable(), math.radians(1.0), forces)
+    other = trajectory(make(), math.radians(1.0), forces)
     err_theta = np.abs(other[:, 0] - ref[:, 0]).max()
     err_x = np.abs(other[:, 2] - ref[:, 2]).max()
     print(f"{name} {profile}: max |Δθ| = {err_theta:.2e} rad, max |Δx| = {err_x:.2e} m")
@@ -90,9 +76,9 @@ def test_engines_agree_with_strong_rolling_resistance(name, make, tol):
     # Guards the viscous model in every engine (c = 2 N·s/m makes it matter).
     prm = CartTableParams(rolling_resistance=2.0)
     forces = [10.0] * 10 + [0.0] * 40
-    ref = run(ReferenceCartTable(params=prm), 0.02, forces)
-    other = run(make(params=prm), 0.02, forces)
-    free = run(ReferenceCartTable(), 0.02, forces)
+    ref = trajectory(ReferenceCartTable(params=prm), 0.02, forces)
+    other = trajectory(make(params=prm), 0.02, forces)
+    free = trajectory(ReferenceCartTable(), 0.02, forces)
     assert np.abs(other[:, 2] - ref[:, 2]).max() < tol
     assert np.abs(free[:, 2] - ref[:, 2]).max() > 10 * TOL_X
 
@@ -163,7 +149,7 @@ def test_linearized_eq6_near_upright():
     # Euler error: measured 2e-4 (θ) and 5e-3 (x, which starts at rest and only follows θ).
     pybullet_rtol = np.array([1e-3, 1e-3, 1e-2, 1e-3])
     for e, rtol in ((ReferenceCartTable(), 1e-6), (PybulletCartTable(), pybullet_rtol)):
-        out = run(e, s0[0], [0.0] * 10)
+        out = trajectory(e, s0[0], [0.0] * 10)
         err = (np.abs(out - lin) / np.abs(lin).max(axis=0)).max(axis=0)
         print(f"{type(e).__name__}: max relative deviation from Eq. (6) (θ, θ̇, x, ẋ) = {err}")
         assert np.all(err < rtol)
@@ -184,29 +170,15 @@ def test_start_stop_restores_and_setters_set_next_start(engine):
     assert engine.get_joint_target_force(SLIDER) == 3.0
     # Set while stopped: the next run starts there, and two runs are identical.
     engine.set_joint_position(PIVOT, -0.01)
-    first = run(engine, -0.01, [0.0] * 5)
-    second = run(engine, -0.01, [0.0] * 5)
+    first = trajectory(engine, -0.01, [0.0] * 5)
+    second = trajectory(engine, -0.01, [0.0] * 5)
     assert np.array_equal(first, second)
     assert engine.get_joint_position(PIVOT) == pytest.approx(-0.01, abs=1e-12)
 
 
 def episode(controller, theta0: float, seconds: float = 10.0) -> tuple[float | None, float, float]:
     """Reference-engine episode: (fall time or None, max |θ| rad, max |f| N)."""
-    e = ReferenceCartTable()
-    half_top = e.params.top_length / 2
-    e.set_joint_position(PIVOT, theta0)
-    e.start()
-    max_theta = max_force = 0.0
-    for k in range(round(seconds / DT)):
-        f = controller.force(*e.cart_table_state()) if controller else 0.0
-        max_force = max(max_force, abs(f))
-        e.set_joint_target_force(SLIDER, f)
-        e.step(DT)
-        theta, _, x, _ = e.cart_table_state()
-        max_theta = max(max_theta, abs(theta))
-        if abs(theta) > FIFTEEN or abs(x) > half_top:
-            return (k + 1) * DT, max_theta, max_force
-    return None, max_theta, max_force
+    return balance(ReferenceCartTable(), controller.force if controller else None, theta0, seconds)
 
 
 @pytest.mark.parametrize("degrees", [1.0, 0.5, -0.5])
@@ -253,7 +225,7 @@ def test_fresh_pybullet_engine_first_run_equals_later_runs():
     """The first run after construction is bit-identical to later ones (saveState/restoreState)."""
     e = PybulletCartTable()
     try:
-        runs = [run(e, math.radians(1.0), STEPS[:30]) for _ in range(3)]
+        runs = [trajectory(e, math.radians(1.0), FORCE_STEPS[:30]) for _ in range(3)]
     finally:
         e.close()
     assert np.array_equal(runs[0], runs[1]) and np.array_equal(runs[1], runs[2])

@@ -56,6 +56,8 @@ Generators:
   panel's episode ended;
 - ``verdict-map``: the verdict map the ledger holds, as its report has it, with how many of the
   configurations are in;
+- ``scene-facts part=agreement|balance|source``: the cart-table engines against the reference
+  engine, the LQR's peak tilt and force, the fall with no force (``make scene-facts``);
 - ``demo``: what the newest published ``make demo`` printed, with its machine;
 - ``crosscheck tasks=biped,cart-table-2``: the Stable-Baselines3 grid on those tasks as far as
   the ledger holds it (how much is in, final scores beside ours, verdicts).
@@ -84,8 +86,8 @@ from ..core.runs import LEDGER, REPO
 from ..report import diff, stats
 from ..report.tables import demote_headings, markdown_table
 from . import (ablation, crosscheck, demo, engine_gap, extensions, fall_probability,
-               figure_targets, numerals, pendulum_check, profile_gap, protocol, transfer,
-               verdict_map, video)
+               figure_targets, numerals, pendulum_check, profile_gap, protocol, scene_facts,
+               transfer, verdict_map, video)
 from .figure_targets import SCORE_FIGURES, TARGETS
 
 DOCUMENTS = ("README.md", "docs/*.md", "ledger/README.md")
@@ -415,6 +417,7 @@ GENERATORS: dict[str, Callable[..., list[str]]] = {"verdicts": _verdicts,
                                                    "demo": demo.docs_lines,
                                                    "video": video.docs_lines,
                                                    "verdict-map": verdict_map.docs_lines,
+                                                   "scene-facts": scene_facts.docs_lines,
                                                    "extension": _extension}
 
 

@@ -44,7 +44,7 @@ DATA_FILES = ("baseline-episodes.csv", "figure-*.csv", "fall-probability.csv", "
               "transfer.json",
               "engine-gap.csv", "engine-gap.json", "verdict-map*.csv", "ablation-*.csv", "pendulum-check*.csv",
               "recheck.csv", "bench-record.json", "profile-gap*.csv", "profile-gap.json",
-              "demo.json", "video-*.json")
+              "demo.json", "video-*.json", "scene-facts.csv", "scene-facts.json")
 INDEX = "INDEX.md"
 # Tables of independent facts, merged row by row into the ledger's (ledger.merge_rows): their key,
 # the key columns compared through what they identify, and the columns that are no part of the
