@@ -24,7 +24,8 @@ def test_facts_are_measured_published_and_printed_from_the_ledger(tmp_path, caps
     assert 0.9 < value[("falls past 15° after", "reference", "no force from 1°")] < 1.3
     assert publish_main(["--out", str(results), "--ledger", str(ledger), "--uncommitted-ok"]) == 0
     table = scene_facts.docs_lines(ledger, "agreement")
-    assert table[0].startswith("| engine vs reference") and table[2].startswith("| pybullet | ")
+    assert table[0].startswith("| engine vs reference") and any(r.startswith("| pybullet | ") for r in table)
+    assert table[2].startswith("| reference at 0.1 ms | ")     # the reference's own error first
     sentence = scene_facts.docs_lines(ledger, "balance")[0]
     assert f"{limit:g} N force limit" in sentence and "holds the table" in sentence
     assert "python -m reproduction scene-facts" in scene_facts.docs_lines(ledger, "source")[0]

@@ -7,7 +7,8 @@ Three measurements, each seconds long (no learning, no server: the engines in th
 
 - **engine agreement**: every engine that carries the cart-table (pybullet; MuJoCo when its
   extra is installed) against the reference engine's RK4 over one second from 1°, with no
-  force and with ±5 N force steps: the largest |Δθ| (rad) and |Δx| (m) along the way
+  force and with ±5 N force steps: the largest |Δθ| (rad) and |Δx| (m) along the way; and the
+  reference itself at 0.1 ms steps instead of its 2.5 ms (its own integration error)
   (docs/engines.md, Cart-table; tests/test_cart_table_engines.py holds the same
   trajectory to its bounds);
 - **the LQR** (Eq. (6)'s discrete LQR, ``client.controllers.CartTableLQR``) on the reference
@@ -50,6 +51,7 @@ PROFILES = {"no force": [0.0] * 100, "±5 N steps": FORCE_STEPS}
 LQR_STARTS_DEG = (1.0, 0.5, -0.5)
 ZERO_FORCE_STARTS_DEG = (1.0, 0.5)
 HOLD_S = 10.0
+FINE, FINE_STEP_S = "reference at 0.1 ms", 1e-4   # the reference's RK4 against itself, finer
 
 
 def trajectory(engine: Engine, theta0: float, forces: Iterable[float], x0: float = 0.0) -> np.ndarray:
@@ -114,8 +116,10 @@ def measure() -> list[dict]:
     reference = create_engine("reference", "cart_table")
     try:
         engines, _ = compared_engines()
-        for name in engines:
-            other = create_engine(name, "cart_table")
+        for name in [FINE] + engines:
+            other = create_engine("reference" if name == FINE else name, "cart_table")
+            if name == FINE:                 # its own scheme at a 25 times finer step: its error
+                other.max_step = FINE_STEP_S
             try:
                 for condition, forces in PROFILES.items():
                     ref, got = trajectory(reference, START, forces), trajectory(other, START, forces)
