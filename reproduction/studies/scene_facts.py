@@ -46,7 +46,8 @@ PIVOT, SLIDER = 0, 2                        # the cart-table's joints (sim_serve
 START = math.radians(1.0)                   # task 1's start, the agreement's trajectory
 FALLEN = math.radians(15.0)                 # Section 4.1's limit
 # ±5 N held for 0.2 s at a time, then none: 1 s that drives the table far from upright (≈ 40°)
-FORCE_STEPS = [5.0] * 20 + [-5.0] * 20 + [5.0] * 20 + [-5.0] * 20 + [0.0] * 20
+STEP_N, STEP_PASSES = 5.0, 20
+FORCE_STEPS = ([STEP_N] * STEP_PASSES + [-STEP_N] * STEP_PASSES) * 2 + [0.0] * STEP_PASSES
 PROFILES = {"no force": [0.0] * 100, "±5 N steps": FORCE_STEPS}
 LQR_STARTS_DEG = (1.0, 0.5, -0.5)
 ZERO_FORCE_STARTS_DEG = (1.0, 0.5)
@@ -197,7 +198,10 @@ def docs_lines(root: Path, part: str) -> list[str]:
     value = {(r["fact"], r["engine"], r["condition"]): r["value"] for r in rows}
     if part == "agreement":
         engines = list(dict.fromkeys(r["engine"] for r in rows if r["fact"].startswith("max |Δθ|")))
-        return markdown_table(
+        return [f"Over {len(FORCE_STEPS) * DT:g} s from {math.degrees(START):g}°, with no force "
+                f"and with force steps of ±{STEP_N:g} N held {STEP_PASSES * DT:g} s each (then none), "
+                "the largest difference along the way from the reference engine's trajectory:",
+                ""] + markdown_table(
             ["engine vs reference", "no force: max \\|Δθ\\|", "±5 N steps: max \\|Δθ\\|", "max \\|Δx\\|"],
             [[e, f"{value[('max |Δθ| against the reference', e, 'no force')]:.1e} rad",
               f"{value[('max |Δθ| against the reference', e, '±5 N steps')]:.1e} rad",
