@@ -37,17 +37,17 @@ axes:
       balanceable:
         why: >
           today's scene (m_t = 0.5 kg, L = 2 m, docs/decisions.md): chosen so that a cart force can
-          hold the table; zero force 107 / 166, LQR 299 / 300 on tasks 1 / 2
+          hold the table (each reading's zero-force and LQR scores: the map's learnability table)
       between:
         env: {scene_params: {table_mass: 0.25, top_length: 1.5}}
         why: >
-          half the table's mass, a 1.5 m top: zero force 101 / 157, the LQR (designed for this
-          scene) 26 / 238: the classical controller no longer holds task 1
+          half the table's mass, a 1.5 m top: the LQR (designed for this scene) no longer holds
+          the table as it does the default's
       light:
         env: {scene_params: {table_mass: 0.1, top_length: 1.0}}
         why: >
-          the "negligible" mass the model-ZMP literature gives the table, a 1 m top: no force
-          holds it beyond ≈ 1.3 s (research notes); zero force 98 / 153, the LQR 6 / 101
+          the "negligible" mass the model-ZMP literature gives the table, a 1 m top: no linear
+          feedback holds it for long (docs/decisions.md, Why a heavy, long table)
 
   - id: force_limit
     family: cart_table
@@ -56,10 +56,10 @@ axes:
     default: "50"
     values:
       "50":
-        why: "today's value: the LQR saturates briefly from 1° (peak ≈ 9°) and holds"
+        why: "today's value: the LQR saturates briefly from task 1's start and holds (docs/decisions.md)"
       "20":
         env: {scene_params: {force_limit: 20.0}}
-        why: "a weaker drive: the LQR still holds both tasks (298 / 300), so a learner must act earlier"
+        why: "a weaker drive: the LQR still holds both tasks, so a learner must act earlier"
       "200":
         env: {scene_params: {force_limit: 200.0}}
         why: an almost unbounded drive; large exploratory forces throw the cart off the top sooner
