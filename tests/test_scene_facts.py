@@ -23,7 +23,9 @@ def test_facts_are_measured_published_and_printed_from_the_ledger(tmp_path, caps
     assert value[("largest force", "reference", "LQR from 1°")] <= limit
     assert 0.9 < value[("falls past 15° after", "reference", "no force from 1°")] < 1.3
     assert publish_main(["--out", str(results), "--ledger", str(ledger), "--uncommitted-ok"]) == 0
-    table = scene_facts.docs_lines(ledger, "agreement")
+    lines = scene_facts.docs_lines(ledger, "agreement")
+    assert lines[0].startswith("Over 1 s from 1°, with no force and with force steps of ±5 N")
+    table = [line for line in lines if line.startswith("|")]
     assert table[0].startswith("| engine vs reference") and any(r.startswith("| pybullet | ") for r in table)
     assert table[2].startswith("| reference at 0.1 ms | ")     # the reference's own error first
     sentence = scene_facts.docs_lines(ledger, "balance")[0]
@@ -36,6 +38,11 @@ def test_facts_are_measured_published_and_printed_from_the_ledger(tmp_path, caps
     (results / scene_facts.RECORD).write_text(json.dumps(record))
     text = (results / scene_facts.CSV).read_text().replace("LQR from 1°,9.", "LQR from 1°,19.", 1)
     (results / scene_facts.CSV).write_text(text)
+    before = sorted(p.relative_to(ledger) for p in ledger.rglob("*"))
+    assert publish_main(["--out", str(results), "--ledger", str(ledger), "--uncommitted-ok",
+                         "--dry-run"]) == 0        # says what it would do, writes nothing
+    assert "would be beside also/1/scene-facts.csv" in capsys.readouterr().out
+    assert sorted(p.relative_to(ledger) for p in ledger.rglob("*")) == before
     assert publish_main(["--out", str(results), "--ledger", str(ledger), "--uncommitted-ok"]) == 0
     assert (ledger / "also" / "1" / scene_facts.CSV).exists()
     assert "peak tilt 19." in scene_facts.docs_lines(ledger, "balance")[0]

@@ -29,7 +29,9 @@ from __future__ import annotations
 
 import argparse
 import json
+import shutil
 import sys
+import tempfile
 from pathlib import Path
 
 from client.run_dir import MANIFEST, POLICY_FILE
@@ -109,7 +111,8 @@ def main(argv: list[str] | None = None) -> int:
     p = protocol.parser("publish", __doc__, executor=False, source=False)
     p.add_argument("--ledger", type=Path, default=LEDGER, metavar="DIR",
                    help="the ledger to add to (default: the repo's ledger/)")
-    p.add_argument("--dry-run", action="store_true", help="check and say, add nothing")
+    p.add_argument("--dry-run", action="store_true", help="check and say what publishing would do (into a scratch copy of the "
+                   "ledger); the ledger is not touched")
     p.add_argument("--uncommitted-ok", action="store_true",
                    help="accept runs made from uncommitted code (a scratch ledger, e.g. a test's: "
                         "such a run's code is in no commit)")
@@ -117,9 +120,21 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _main(args: argparse.Namespace) -> int:
-    root, target = Path(args.out), Path(args.ledger)
+    root = Path(args.out)
     if not root.is_dir():
         raise protocol.BadArguments(f"no results root at {root}")
+    if not args.dry_run:
+        return _publish(args, root, Path(args.ledger))
+    # A dry run publishes into a copy of the ledger: it says exactly what publishing would do
+    # (added, beside, already there), and the ledger itself is not touched.
+    with tempfile.TemporaryDirectory(prefix="publish-dry-run-") as scratch:
+        copy = Path(scratch) / "ledger"
+        if Path(args.ledger).is_dir():
+            shutil.copytree(args.ledger, copy, symlinks=True)
+        return _publish(args, root, copy, would="would be ")
+
+
+def _publish(args: argparse.Namespace, root: Path, target: Path, would: str = "") -> int:
     run_dirs, data = candidates(root, args.scale)
     data += policy_exports(root, args.scale)      # each file of an agent, never over another
     refused, counts = 0, {"added": 0, "beside": 0, "already": 0}
@@ -144,19 +159,17 @@ def _main(args: argparse.Namespace) -> int:
             refused += 1
             print(f"publish: not {rel}: {'; '.join(problems)}", file=sys.stderr)
             continue
-        if args.dry_run:
-            print(f"publish: would add {rel}")
-            continue
         added = add(src, target / rel)
         counts[added.outcome] += 1
         if added.outcome != "already":
-            print(f"publish: {added.outcome} {added.path.relative_to(target)}"
+            print(f"publish: {would}{added.outcome} {added.path.relative_to(target)}"
                   + (f": {added.note}" if added.note else ""))
-    if not args.dry_run and (counts["added"] or counts["beside"] or (target / INDEX).exists()):
+    if counts["added"] or counts["beside"] or (target / INDEX).exists():
         write_index(target)
     size = ledger.size_bytes(target) if target.exists() else 0
-    print(f"publish: {counts['added']} added, {counts['beside']} beside an earlier copy, "
-          f"{counts['already']} already in the ledger, {refused} refused; the ledger holds "
+    print(f"publish{' (dry run: nothing written)' if would else ''}: {counts['added']} "
+          f"{would}added, {counts['beside']} {would}beside an earlier copy, {counts['already']} "
+          f"already in the ledger, {refused} refused; the ledger {'would hold' if would else 'holds'} "
           f"{size / 2**20:.1f} MiB (budget {ledger.SIZE_BUDGET_BYTES / 2**20:.0f} MiB)")
     if size > ledger.SIZE_BUDGET_BYTES:
         print("publish: the ledger is over its size budget", file=sys.stderr)
