@@ -321,6 +321,26 @@ def test_a_bench_run_is_kept_with_its_machine_and_the_docs_print_the_newest(tmp_
     assert (target / "bench" / "also" / "1" / run_all.RECORD).exists()
 
 
+def test_fall_thresholds_name_the_momenta_each_strategy_saves():
+    """docs' fall-thresholds block: below the first impact a strategy loses every impact is
+    saved, above the last it saves none is; a strategy that loses the weakest impact says so."""
+    from reproduction.studies.fall_probability import threshold_lines
+
+    def row(strategy, momentum, lost):
+        return {"strategy": strategy, "impact_momentum": momentum, "not_saved": lost,
+                "ball_mass": momentum / 5, "release_angle_deg": 0.0}
+    rows = ([row("locked", m, m > 17.5) for m in (15.0, 17.0, 18.0, 19.0)]
+            + [row("ctrl", 15.0, 0), row("ctrl", 17.0, 0), row("ctrl", 18.0, 1), row("ctrl", 19.0, 0)]
+            + [row("weak", 15.0, 1), row("weak", 15.0, 0), row("weak", 17.0, 1)]
+            + [row("none", 15.0, 1)])
+    lines = threshold_lines(rows)
+    assert lines[0] == "- **locked**: saves every impact below 18.0 N·s and none above 17.0 N·s (2 of 4 saved)"
+    assert lines[1].startswith("- **ctrl**: saves every impact below 18.0 N·s and none above 19.0 N·s")
+    assert lines[2].startswith("- **weak**: loses even the weakest impact (15.0 N·s) at least once")
+    assert lines[3] == "- **none**: saves none of its 1 impacts (15.0–15.0 N·s)"
+    assert lines[4] == "- the largest impact any strategy saves: 19.0 N·s (ctrl, 3.8 kg from 0°)"
+
+
 def test_a_second_fall_sweep_merges_by_the_run_evaluated_not_its_path(tmp_path):
     """The fall sweep's rows enter by (strategy, run, impact): the same run evaluated from
     another machine's path is already there, another strategy's impacts are added, the same

@@ -38,6 +38,7 @@ Generators:
   equal or from which episode they differ;
 - ``fall-summary``: one sentence on that sweep, the learned waists against the classical one;
 - ``fall-probability``: the ledger's sweep, per strategy, and the abstract's claim on it;
+- ``fall-thresholds``: per strategy of that sweep, the impact momenta it saves;
 - ``profile-gap part=source|cart-table|calibration|sweep|disagreements``: what the vrep physics
   profile does to the scenes, from ``python -m bench.profile_gap --sweep``'s data (issue 27);
 - ``crosscheck-saturation task=biped``: every DDPG-family run of the task in the ledger, ours
@@ -358,6 +359,15 @@ def _fall_summary(ledger: Path) -> list[str]:
             "probability)."]
 
 
+def _fall_thresholds(ledger: Path) -> list[str]:
+    """Per strategy of the ledger's sweep, the impact momenta it saves (below which every
+    impact, above which none), and the largest any strategy saves."""
+    path = ledger / "fall-probability.csv"
+    if not path.exists():
+        return ["(no fall-probability sweep in the ledger yet)"]
+    return fall_probability.threshold_lines(fall_probability.read_rows(path))
+
+
 def _recheck(ledger: Path) -> list[str]:
     """Every recheck the ledger holds (``make recheck``, published), one row per run and
     machine."""
@@ -408,6 +418,7 @@ GENERATORS: dict[str, Callable[..., list[str]]] = {"verdicts": _verdicts,
                                                    "recheck": _recheck,
                                                    "fall-summary": _fall_summary,
                                                    "fall-probability": _fall_probability,
+                                                   "fall-thresholds": _fall_thresholds,
                                                    "profile-gap": profile_gap.lines,
                                                    "engine-gap": engine_gap.docs_lines,
                                                    "transfer": transfer.docs_lines,

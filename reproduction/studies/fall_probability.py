@@ -360,6 +360,36 @@ def band_table(rows: list[dict], key: str = "fallen") -> list[str]:
     return markdown_table(["momentum (N·s)"] + names, table)
 
 
+def threshold_lines(rows: list[dict]) -> list[str]:
+    """Per strategy (checkpoints pooled), in impact momentum (N·s): every impact below the
+    first it does not save is saved, none above the last it saves is; and the largest impact
+    any strategy saves (a save: no fall, feet planted)."""
+    lines = []
+    for n in dict.fromkeys(r["strategy"] for r in rows):
+        rs = sorted((r for r in rows if r["strategy"] == n), key=lambda r: r["impact_momentum"])
+        saved = [r["impact_momentum"] for r in rs if not r["not_saved"]]
+        lost = [r["impact_momentum"] for r in rs if r["not_saved"]]
+        if not saved:
+            lines.append(f"- **{n}**: saves none of its {len(rs)} impacts "
+                         f"({rs[0]['impact_momentum']:.1f}–{rs[-1]['impact_momentum']:.1f} N·s)")
+            continue
+        if not lost:
+            lines.append(f"- **{n}**: saves all of its {len(rs)} impacts, up to {saved[-1]:.1f} N·s")
+        elif lost[0] <= saved[0]:   # the weakest impact already lost (by one checkpoint or all)
+            lines.append(f"- **{n}**: loses even the weakest impact ({lost[0]:.1f} N·s) at least "
+                         f"once; saves {len(saved)} of {len(rs)}, none above {saved[-1]:.1f} N·s")
+        else:
+            lines.append(f"- **{n}**: saves every impact below {lost[0]:.1f} N·s and none above "
+                         f"{saved[-1]:.1f} N·s ({len(saved)} of {len(rs)} saved)")
+    best = max((r for r in rows if not r["not_saved"]), key=lambda r: r["impact_momentum"],
+               default=None)
+    if best is not None:
+        lines.append(f"- the largest impact any strategy saves: {best['impact_momentum']:.1f} N·s "
+                     f"({best['strategy']}, {best['ball_mass']:g} kg from "
+                     f"{best['release_angle_deg']:g}°)")
+    return lines
+
+
 def paired_table(rows: list[dict], baseline: str = BASELINE) -> list[str]:
     """Each strategy against ``baseline`` on the same impacts (mass and release angle): the
     baseline's falls it saves, the impacts the baseline stands where it falls, and, for a
