@@ -21,7 +21,8 @@ from client.controllers import LockedWaist, ModelZmpController
 from client.envs.biped import BipedEnv
 from client.rollout import run_episode
 from client.transport import RemoteApiClient, SimServerProcess
-from client.zmp import read_zmp
+from reproduction.studies.scene_facts import impact_gap, stance
+from reproduction.studies.scene_facts import restart as _restart
 
 G = 9.81
 HEAVIEST_KG = 4.7  # heaviest ball of the fall-probability sweep
@@ -47,16 +48,6 @@ def sim(server):
 
 def _call(sim, name, *args):
     return sim.callScriptFunction(name, sim.scripttype_childscript, *args)
-
-
-def _restart(sim, ball_mass: float, release_angle_deg: float = 30.0) -> None:
-    sim.stopSimulation()
-    while sim.getSimulationState() != sim.simulation_stopped:
-        pass
-    _call(sim, "setParameter@Robot", "ball_mass", ball_mass)
-    _call(sim, "setParameter@Robot", "release_angle_deg", release_angle_deg)
-    sim.setStepping(True)
-    sim.startSimulation()
 
 
 def test_aliases_and_parameters(sim):
@@ -102,51 +93,19 @@ def test_official_client_drives_the_biped(server):
 
 def test_standing_weight_and_zmp(sim):
     """No ball: forces add up to the weight above the sensors, ZMP = CoP ≈ CoM projection."""
-    prm = _call(sim, "getParameters@Robot")
-    d = prm["sensor_height"]
-    _restart(sim, ball_mass=0.0)
-    for _ in range(150):  # 1.5 s: the stance settles
-        sim.step()
-    right, left = sim.getObject("/rightFootSensor"), sim.getObject("/leftFootSensor")
-    r, f_r, _ = sim.readForceSensor(right)
-    _, f_l, _ = sim.readForceSensor(left)
-    assert r == 1
-    weight = prm["mass_above_sensors"] * G
-    assert f_r[2] + f_l[2] == pytest.approx(weight, rel=0.02)
-    px, py, _ = read_zmp(sim, right, left, d)
-    cx, cy, _ = _call(sim, "getContactCoP@Robot")
+    st = stance(sim)
+    assert sum(st["fz"]) == pytest.approx(st["weight"], rel=0.02)
+    (px, py), (cx, cy) = st["zmp"], st["cop"]
     assert math.hypot(px - cx, py - cy) < 1e-3
     # Inside the support polygon (two soles), near the CoM's ground projection.
-    p_r, p_l = sim.getObjectPosition(right, -1), sim.getObjectPosition(left, -1)
+    (p_r, p_l), prm = st["sensors"], st["params"]
     half_l, half_w = prm["foot_length"] / 2, prm["foot_width"] / 2
     assert abs(px - p_r[0]) < half_l and p_r[1] - half_w < py < p_l[1] + half_w
-    com = _call(sim, "getCenterOfMass@Robot")
-    assert math.hypot(px - com[0], py - com[1]) < 5e-3
-    sim.stopSimulation()
+    assert math.hypot(px - st["com"][0], py - st["com"][1]) < 5e-3
 
 
 def test_zmp_matches_contact_cop_during_impact(sim):
-    prm = _call(sim, "getParameters@Robot")
-    d = prm["sensor_height"]
-    right, left = sim.getObject("/rightFootSensor"), sim.getObject("/leftFootSensor")
-    pelvis = sim.getObject("/Pelvis")
-    _restart(sim, ball_mass=3.0)
-    compared, worst, hit_seen = 0, 0.0, False
-    for _ in range(150):
-        sim.step()
-        hit_seen = hit_seen or sim.getInt32Signal("ballHit") == 1
-        if not hit_seen:
-            continue
-        _, f_r, _ = sim.readForceSensor(right)
-        _, f_l, _ = sim.readForceSensor(left)
-        qx, qy, _, _ = sim.getObjectQuaternion(pelvis, -1)
-        lean = math.acos(1 - 2 * (qx * qx + qy * qy))
-        if min(f_r[2], f_l[2]) > 50.0 and lean < math.radians(5.0):
-            px, py, _ = read_zmp(sim, right, left, d)
-            cx, cy, _ = _call(sim, "getContactCoP@Robot")
-            worst = max(worst, math.hypot(px - cx, py - cy))
-            compared += 1
-    sim.stopSimulation()
+    worst, compared, hit_seen = impact_gap(sim, ball_mass=3.0)
     assert hit_seen and compared > 20
     assert worst < 1e-2, f"ZMP vs contact CoP: {worst * 1000:.1f} mm"
 

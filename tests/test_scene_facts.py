@@ -1,5 +1,6 @@
-"""`make scene-facts` (reproduction/studies/scene_facts.py): the cart-table's physical facts that
-the docs argue from, measured on the real engines, published into a ledger, printed from there;
+"""`make scene-facts` (reproduction/studies/scene_facts.py): the scenes' physical facts that the
+docs argue from, measured on the real engines (the biped over its real server), published into a
+ledger, printed from there;
 a second measurement goes beside the first and the docs print the newer."""
 from __future__ import annotations
 
@@ -22,7 +23,14 @@ def test_facts_are_measured_published_and_printed_from_the_ledger(tmp_path, caps
     limit = value[("force limit", "reference", "the scene")]
     assert value[("largest force", "reference", "LQR from 1°")] <= limit
     assert 0.9 < value[("falls past 15° after", "reference", "no force from 1°")] < 1.3
+    impact = scene_facts.IMPACT_CONDITION     # the biped, over its real server (test_biped's bounds)
+    assert value[(scene_facts.WEIGHT_FACT, "pybullet", "standing")] < 0.02
+    assert value[(scene_facts.COP_FACT, "pybullet", "standing")] < 1e-3
+    assert 0 < value[(scene_facts.COP_FACT, "pybullet", impact)] < 1e-2
+    assert value[(scene_facts.STEPS_FACT, "pybullet", impact)] > 20
     assert publish_main(["--out", str(results), "--ledger", str(ledger), "--uncommitted-ok"]) == 0
+    zmp = scene_facts.docs_lines(ledger, "zmp")
+    assert zmp[0].startswith("| engine | standing: sensors' Σ F_z") and zmp[2].startswith("| pybullet | ")
     lines = scene_facts.docs_lines(ledger, "agreement")
     assert lines[0].startswith("Over 1 s from 1°, with no force and with force steps of ±5 N")
     table = [line for line in lines if line.startswith("|")]

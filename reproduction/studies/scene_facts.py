@@ -1,9 +1,10 @@
-"""`python -m reproduction scene-facts` (`make scene-facts`): the cart-table scene's physical facts
-that the docs argue from, measured on the engines as they are, into the evidence ledger.
+"""`python -m reproduction scene-facts` (`make scene-facts`): the scenes' physical facts that the
+docs argue from, measured on the engines as they are, into the evidence ledger.
 
     python -m reproduction scene-facts [--out results]
 
-Three measurements, each seconds long (no learning, no server: the engines in this process):
+Four measurements, seconds in all (no learning; the cart-table's engines in this process, the
+biped through an embedded server over ZeroMQ):
 
 - **engine agreement**: every engine that carries the cart-table (pybullet; MuJoCo when its
   extra is installed) against the reference engine's RK4 over one second from 1°, with no
@@ -14,7 +15,12 @@ Three measurements, each seconds long (no learning, no server: the engines in th
 - **the LQR** (Eq. (6)'s discrete LQR, ``client.controllers.CartTableLQR``) on the reference
   engine for 10 s from 1° and from ±0.5°: whether it holds, its peak tilt and its largest force,
   against the force limit (docs/decisions.md, The cart-table's parameters);
-- **no force**: when the table passes 15° from 1° and from 0.5°.
+- **no force**: when the table passes 15° from 1° and from 0.5°;
+- **the biped's ZMP** on every engine that carries it: standing with no ball, the force
+  sensors' vertical forces against the weight above them, and the ZMP of Eqs. (1)–(4) (read
+  over the remote API, ``client.zmp``) against the engine's contact centre of pressure and the
+  centre of mass's ground projection; after a 3 kg ball, the largest ZMP–CoP distance while
+  both feet carry load (docs/decisions.md, Biped sensors).
 
 Writes ``<out>/scene-facts.csv`` (one fact per row: ``fact``, ``engine``, ``condition``,
 ``value``, ``unit``) and ``scene-facts.json`` (``core.provenance``: who, where, what load);
@@ -28,10 +34,12 @@ import json
 import math
 import sys
 from pathlib import Path
-from typing import Callable, Iterable
+from typing import Any, Callable, Iterable
 
 import numpy as np
 from client.controllers import CartTableLQR
+from client.transport import RemoteApiClient, SimServerProcess
+from client.zmp import read_zmp
 from sim_server.catalogue import SCENES, create_engine
 from sim_server.engines.base import Engine
 
@@ -97,6 +105,102 @@ def balance(engine: Engine, force: Callable[..., float] | None, theta0: float,
     return None, peak, largest
 
 
+# ----------------------------------------------------------------------------- the biped's ZMP
+G = 9.81                                    # m/s²
+SETTLE_STEPS = 150                          # 1.5 s: the stance settles
+IMPACT_BALL_KG = 3.0                        # a ball the locked robot survives, from 30°
+LOADED_N, UPRIGHT = 50.0, math.radians(5.0)  # both feet carry load, the pelvis nearly upright
+WEIGHT_FACT = "sensors' vertical forces against the weight above them"
+COP_FACT = "ZMP of Eqs. (1)–(4) against the contact centre of pressure"
+COM_FACT = "ZMP of Eqs. (1)–(4) against the centre of mass's ground projection"
+STEPS_FACT = "steps compared"
+IMPACT_CONDITION = f"after a {IMPACT_BALL_KG:g} kg ball, both feet loaded"
+
+
+def _call(sim: Any, name: str, *args: Any) -> Any:
+    return sim.callScriptFunction(name, sim.scripttype_childscript, *args)
+
+
+def restart(sim: Any, ball_mass: float, release_angle_deg: float = 30.0) -> None:
+    """The biped scene stopped, its ball set (0: no ball), and started again, stepping."""
+    sim.stopSimulation()
+    while sim.getSimulationState() != sim.simulation_stopped:
+        pass
+    _call(sim, "setParameter@Robot", "ball_mass", ball_mass)
+    _call(sim, "setParameter@Robot", "release_angle_deg", release_angle_deg)
+    sim.setStepping(True)
+    sim.startSimulation()
+
+
+def stance(sim: Any) -> dict:
+    """The robot standing with no ball, after ``SETTLE_STEPS``: the weight above the sensors
+    (N), the sensors' vertical forces (N), the ZMP of Eqs. (1)–(4) read over the remote API, the
+    engine's contact centre of pressure and the centre of mass (x, y in m), the sensors'
+    positions, and the scene's parameters."""
+    prm = _call(sim, "getParameters@Robot")
+    restart(sim, ball_mass=0.0)
+    for _ in range(SETTLE_STEPS):
+        sim.step()
+    right, left = sim.getObject("/rightFootSensor"), sim.getObject("/leftFootSensor")
+    _, f_r, _ = sim.readForceSensor(right)
+    _, f_l, _ = sim.readForceSensor(left)
+    px, py, _ = read_zmp(sim, right, left, prm["sensor_height"])
+    cx, cy, _ = _call(sim, "getContactCoP@Robot")
+    com = _call(sim, "getCenterOfMass@Robot")
+    out = {"weight": prm["mass_above_sensors"] * G, "fz": (f_r[2], f_l[2]), "zmp": (px, py),
+           "cop": (cx, cy), "com": (com[0], com[1]), "params": prm,
+           "sensors": (sim.getObjectPosition(right, -1), sim.getObjectPosition(left, -1))}
+    sim.stopSimulation()
+    return out
+
+
+def impact_gap(sim: Any, ball_mass: float = IMPACT_BALL_KG) -> tuple[float, int, bool]:
+    """The largest distance (m) between the ZMP of Eqs. (1)–(4) and the contact centre of
+    pressure after the ball hits, over the steps where both feet carry load and the pelvis
+    leans under 5° (flat feet: where Eqs. (1)–(2) apply); how many steps that was; whether the
+    ball hit within ``SETTLE_STEPS``."""
+    d = _call(sim, "getParameters@Robot")["sensor_height"]
+    right, left = sim.getObject("/rightFootSensor"), sim.getObject("/leftFootSensor")
+    pelvis = sim.getObject("/Pelvis")
+    restart(sim, ball_mass=ball_mass)
+    compared, worst, hit_seen = 0, 0.0, False
+    for _ in range(SETTLE_STEPS):
+        sim.step()
+        hit_seen = hit_seen or sim.getInt32Signal("ballHit") == 1
+        if not hit_seen:
+            continue
+        _, f_r, _ = sim.readForceSensor(right)
+        _, f_l, _ = sim.readForceSensor(left)
+        qx, qy, _, _ = sim.getObjectQuaternion(pelvis, -1)
+        lean = math.acos(1 - 2 * (qx * qx + qy * qy))
+        if min(f_r[2], f_l[2]) > LOADED_N and lean < UPRIGHT:
+            px, py, _ = read_zmp(sim, right, left, d)
+            cx, cy, _ = _call(sim, "getContactCoP@Robot")
+            worst = max(worst, math.hypot(px - cx, py - cy))
+            compared += 1
+    sim.stopSimulation()
+    return worst, compared, hit_seen
+
+
+def biped_rows(engine: str) -> list[dict]:
+    """The biped's ZMP facts on ``engine``, through its own embedded server over ZeroMQ."""
+    with SimServerProcess(scene="biped", engine=engine, dt=DT) as server:
+        client = RemoteApiClient(server.address, timeout_s=10.0)
+        try:
+            sim = client.require("sim")
+            st = stance(sim)
+            worst, compared, _ = impact_gap(sim)
+        finally:
+            client.close()
+    fact = lambda name, condition, value, unit: {"fact": name, "engine": engine,   # noqa: E731
+                                                 "condition": condition, "value": value, "unit": unit}
+    return [fact(WEIGHT_FACT, "standing", abs(sum(st["fz"]) - st["weight"]) / st["weight"], "relative"),
+            fact(COP_FACT, "standing", math.dist(st["zmp"], st["cop"]), "m"),
+            fact(COM_FACT, "standing", math.dist(st["zmp"], st["com"]), "m"),
+            fact(COP_FACT, IMPACT_CONDITION, worst, "m"),
+            fact(STEPS_FACT, IMPACT_CONDITION, float(compared), "steps")]
+
+
 def compared_engines() -> tuple[list[str], list[str]]:
     """(engines compared with the reference here, those whose package is missing)."""
     here, missing = [], []
@@ -151,7 +255,21 @@ def measure() -> list[dict]:
                          "value": float("nan") if fell is None else fell, "unit": "s"})
     finally:
         reference.close()
+    for engine in biped_engines():
+        rows += biped_rows(engine)
     return rows
+
+
+def biped_engines() -> list[str]:
+    """The engines that carry the biped here (pybullet first; MuJoCo with its extra)."""
+    here = []
+    for name in sorted(SCENES["biped"], key=lambda e: (e != "pybullet", e)):
+        try:
+            create_engine(name, "biped").close()
+            here.append(name)
+        except ValueError:
+            pass
+    return here
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -168,7 +286,8 @@ def main(argv: list[str] | None = None) -> int:
         w.writeheader()
         w.writerows({**r, "value": repr(r["value"])} for r in rows)
     measurement.write(args.out / RECORD)
-    for line in docs_lines(args.out, "agreement") + [""] + docs_lines(args.out, "balance"):
+    for line in (docs_lines(args.out, "agreement") + [""] + docs_lines(args.out, "balance") + [""]
+                 + docs_lines(args.out, "zmp")):
         print(line)
     print(f"scene-facts: wrote {args.out / CSV} and {args.out / RECORD}")
     return 0
@@ -220,7 +339,18 @@ def docs_lines(root: Path, part: str) -> list[str]:
                  for deg in ZERO_FORCE_STARTS_DEG]
         return [f"The LQR (Eq. (6)) on the reference engine, against the {limit:g} N force limit: "
                 + "; ".join(said) + ". With no force the table passes 15° " + " and ".join(falls) + "."]
-    raise ValueError(f"scene-facts: no part {part!r} (agreement, balance, source)")
+    if part == "zmp":
+        impact = IMPACT_CONDITION
+        engines = list(dict.fromkeys(r["engine"] for r in rows if r["fact"] == STEPS_FACT))
+        return markdown_table(
+            ["engine", "standing: sensors' Σ F_z against the weight", "standing: ZMP vs contact CoP",
+             "standing: ZMP vs CoM projection", "after the ball: ZMP vs contact CoP (largest)"],
+            [[e, f"{value[(WEIGHT_FACT, e, 'standing')]:.1e}",
+              f"{1000 * value[(COP_FACT, e, 'standing')]:.2g} mm",
+              f"{1000 * value[(COM_FACT, e, 'standing')]:.2g} mm",
+              f"{1000 * value[(COP_FACT, e, impact)]:.1f} mm over "
+              f"{value[(STEPS_FACT, e, impact)]:.0f} steps"] for e in engines])
+    raise ValueError(f"scene-facts: no part {part!r} (agreement, balance, zmp, source)")
 
 
 if __name__ == "__main__":
