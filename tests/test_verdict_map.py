@@ -153,6 +153,10 @@ def test_smoke_map_end_to_end(smoke_cart_table_pipeline):
     said = vm.docs_lines(root)
     assert said[0].startswith(f"- {len(configs)} of the {len(vm.configurations())} configurations")
     assert "#### What flips a verdict" in said and any(c in "\n".join(said) for c in claims)
+    summary = vm.docs_lines(root, "summary")[0]   # the README's paragraph, from the same tables
+    assert summary.startswith(f"Over the {len(configs)} configurations the ledger holds")
+    assert f"of the {table.claim.nunique()} claims keep one verdict" in summary
+    assert "Where the LQR beats zero force (" in summary
     # a second call reuses every run
     again = _map("--scale", "smoke", "--configs", ",".join(configs), root=tmp_path, timeout=300)
     assert again.returncode == 0 and "(0 to make)" in again.stdout, again.stdout[-2000:]

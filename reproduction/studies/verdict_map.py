@@ -430,8 +430,9 @@ def docs_lines(root: Path, part: str = "report") -> list[str]:
     a ``make verdict-map``), as its report has it (``part=report``), or only how many of the
     file's configurations are in (``part=status``): the grid accumulates, a configuration at a
     time."""
-    if part not in ("report", "status"):
-        raise protocol.BadArguments(f"verdict-map: no part {part!r}; known parts: report, status")
+    if part not in ("report", "status", "summary"):
+        raise protocol.BadArguments(f"verdict-map: no part {part!r}; known parts: report, "
+                                    "status, summary")
     path = root / "verdict-map.csv"
     if not path.exists():
         return ["(no verdict map in the ledger yet: `make verdict-map`, then `make publish`)"]
@@ -446,7 +447,47 @@ def docs_lines(root: Path, part: str = "report") -> list[str]:
                                                 "and algorithm)" for c in held)]
     if part == "status":
         return [header[0] + "."]
+    if part == "summary":
+        return [summary_paragraph(table, learn, held)]
     return demote_headings(report_lines(table, learn, held, header)[2:])
+
+
+def summary_paragraph(table: pd.DataFrame, learn: pd.DataFrame, configs: list[Configuration]) -> str:
+    """The map in one paragraph: the claims whose verdict no configuration changes, those it
+    changes decisively (not only to or from inconclusive) and by which, and whether any
+    cart-table reading is learnable."""
+    names = {c.name for c in configs}
+    t = table[table.configuration.isin(names)]
+    _, flips = summary_lines(t, configs)
+    decisive = [f for f in flips if not f.startswith("(undecided)")]
+    steady = []
+    for claim, rows in t.groupby("claim", sort=False):
+        verdicts = set(rows.verdict)
+        if len(verdicts) == 1 and len(rows) > 1:
+            steady.append(f"{claim} ({verdicts.pop()})")
+    held = ", ".join(f"`{c.name}`" for c in configs)
+    text = (f"Over the {len(configs)} configurations the ledger holds ({held}), "
+            f"{len(steady)} of the {t.claim.nunique()} claims keep one verdict in every "
+            f"configuration that judges them: " + "; ".join(steady) + ". ")
+    text += (("Decisive changes (not only to or from inconclusive): " + "; ".join(decisive) + ". ")
+             if decisive else "No configuration changes a verdict decisively (only to or from "
+             "inconclusive). ")
+    undecided = len(flips) - len(decisive)
+    text += f"{undecided} other change{'s' if undecided != 1 else ''} go{'es' if undecided == 1 else ''} to or from inconclusive."
+    if len(learn):
+        lt = learn[learn.configuration.isin(names)]
+        judged = lt[lt.within_10pct_of_lqr.notna()]          # empty: the LQR below zero force
+        learnable = judged[judged.within_10pct_of_lqr.astype(str) == "True"]
+        text += (f" Where the LQR beats zero force ({len(judged)} of the {len(lt)} readings and "
+                 "tasks), " + ("no learner comes within "
+                 f"{100 * (1 - LEARNABLE):.0f} % of it in its budget" if learnable.empty else
+                 "the best learner comes within it on " + ", ".join(
+                     f"{r.configuration} {r.task}" for r in learnable.itertuples())))
+        best = lt.loc[lt.best_final.idxmax()]
+        text += (f" (the best final score anywhere: {best.best_final:.1f}, {best.best_algorithm} "
+                 f"on {best.task} under `{best.configuration}`, where the LQR scores "
+                 f"{best.lqr:.1f}).")
+    return text
 
 
 def report_lines(table: pd.DataFrame, learn: pd.DataFrame, configs: list[Configuration],
