@@ -56,9 +56,9 @@ Generators:
 - ``video task=biped``: the newest published ``make video``: who filmed it, the impact, how each
   panel's episode ended;
 - ``verdict-map``: the verdict map the ledger holds, as its report has it, with how many of the
-  configurations are in;
-- ``scene-facts part=agreement|balance|source``: the cart-table engines against the reference
-  engine, the LQR's peak tilt and force, the fall with no force (``make scene-facts``);
+  configurations are in; ``verdict-map part=summary``: in one paragraph, with those not in yet;
+- ``scene-facts part=agreement|balance|zmp|source``: the cart-table engines against the reference
+  engine, the LQR's peak tilt and force, the fall with no force, the biped's ZMP (``make scene-facts``);
 - ``demo``: what the newest published ``make demo`` printed, with its machine;
 - ``crosscheck tasks=biped,cart-table-2``: the Stable-Baselines3 grid on those tasks as far as
   the ledger holds it (how much is in, final scores beside ours, verdicts).

@@ -427,12 +427,11 @@ def report(table: pd.DataFrame, learn: pd.DataFrame, configs: list[Configuration
 
 def docs_lines(root: Path, part: str = "report") -> list[str]:
     """The map the ledger holds (``verdict-map.csv`` and its learnability table, published from
-    a ``make verdict-map``), as its report has it (``part=report``), or only how many of the
-    file's configurations are in (``part=status``): the grid accumulates, a configuration at a
-    time."""
-    if part not in ("report", "status", "summary"):
-        raise protocol.BadArguments(f"verdict-map: no part {part!r}; known parts: report, "
-                                    "status, summary")
+    a ``make verdict-map``), as its report has it (``part=report``, with how many of the file's
+    configurations are in: the grid accumulates, a configuration at a time), or in one
+    paragraph with the configurations not in yet (``part=summary``)."""
+    if part not in ("report", "summary"):
+        raise protocol.BadArguments(f"verdict-map: no part {part!r}; known parts: report, summary")
     path = root / "verdict-map.csv"
     if not path.exists():
         return ["(no verdict map in the ledger yet: `make verdict-map`, then `make publish`)"]
@@ -445,10 +444,10 @@ def docs_lines(root: Path, part: str = "report") -> list[str]:
     header = [f"{len(held)} of the {len(every)} configurations of `paper_figures/unknowns.yaml` "
               "are in the ledger: " + ", ".join(f"`{c.name}` ({seeds[c.name]:.0f} runs per task "
                                                 "and algorithm)" for c in held)]
-    if part == "status":
-        return [header[0] + "."]
     if part == "summary":
-        return [summary_paragraph(table, learn, held)]
+        missing = [f"`{c.name}`" for c in every if c not in held]
+        return [summary_paragraph(table, learn, held)
+                + (f" Not in the ledger yet: {', '.join(missing)}." if missing else "")]
     return demote_headings(report_lines(table, learn, held, header)[2:])
 
 
