@@ -37,9 +37,9 @@ def test_every_make_target_goes_through_the_dispatcher():
 
 
 # The command-line convention every study follows (reproduction/studies/protocol.py). The demo
-# (one episode on screen), the video (one film) and docs (the ledger into the docs) run no grid
-# and read their own arguments.
-GRID_STUDIES = sorted(set(dispatcher.STUDIES) - {"demo", "video", "docs"})
+# (one episode on screen), the video (one film), docs (the ledger into the docs) and the scene
+# facts (seconds of physics, no runs) run no grid and read their own arguments.
+GRID_STUDIES = sorted(set(dispatcher.STUDIES) - {"demo", "video", "docs", "scene-facts"})
 
 
 @pytest.mark.parametrize("name", GRID_STUDIES)
