@@ -1,7 +1,8 @@
 """One benchmark at two commits, side by side in one run: is a number that moved the code or the
 machine? (the README's speed blocks are of their machine; an old table's are of another)
 
-    python -m bench.ab BASE [--head REV] [--rounds 3] [--bench bench.bench_vector] [-- ARGS...]
+    python -m bench.ab BASE [--head REV] [--rounds 3] [--bench bench.bench_vector]
+                       [--record DIR] [-- ARGS...]
 
 Checks BASE (and ``--head``, default the working tree as it is) out into temporary git
 worktrees, then runs ``python -m BENCH ARGS`` in each, alternating A, B, A, B, ... so that the
@@ -9,12 +10,16 @@ machine's load hits both alike, with this interpreter and its installed packages
 project's own code differs). Every line of a benchmark's output that names a measurement and a
 number (``label  12,345 /s ...``) becomes one row: the median over rounds of its first number at
 each commit, and their ratio B/A. A row whose label only one side prints is listed apart.
-The worktrees are removed afterwards, on success and on failure.
+The worktrees are removed afterwards, on success and on failure. ``--record DIR`` keeps what it
+printed with its machine and load in ``DIR/bench-record.json`` as ``ab-<benchmark>``, as
+``bench.run_all`` keeps a benchmark's (``make publish`` adds it to the ledger; the docs print
+it with ``<!-- ledger: bench name=ab-bench_vector -->``).
 """
 from __future__ import annotations
 
 import argparse
 import contextlib
+import json
 import os
 import re
 import shutil
@@ -24,6 +29,8 @@ import sys
 import tempfile
 from pathlib import Path
 from typing import Iterator
+
+from reproduction.core import provenance
 
 REPO = Path(__file__).resolve().parents[1]
 # "  label text   12,345.6 /s ..." -> ("label text", 12345.6): the label is what precedes the
@@ -91,9 +98,13 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--bench", default="bench.bench_vector", help="the benchmark module")
     p.add_argument("--rounds", type=int, default=3)
     p.add_argument("--timeout", type=float, default=900.0, help="seconds per benchmark run")
+    p.add_argument("--record", type=Path, metavar="DIR", help="keep the output and its machine "
+                   "in DIR/bench-record.json (e.g. results/bench, for make publish)")
     args = p.parse_args(argv)
     if args.rounds < 1:
         p.error("--rounds must be at least 1")
+    measurement = provenance.Measurement("python -m bench.ab " + " ".join(
+        sys.argv[1:] if argv is None else argv))
     with contextlib.ExitStack() as stack:
         tree_a = stack.enter_context(worktree(args.base))
         tree_b = REPO if args.head is None else stack.enter_context(worktree(args.head))
@@ -104,14 +115,27 @@ def main(argv: list[str] | None = None) -> int:
             print(f"round {k + 1}/{args.rounds} done", file=sys.stderr)
     table, apart = compare(out_a, out_b)
     head = args.head or "the working tree"
-    print(f"== {args.bench} {' '.join(extra)}: A = {args.base}, B = {head}; medians of "
-          f"{args.rounds} interleaved rounds ==")
+    lines = [f"== {args.bench} {' '.join(extra)}: A = {args.base}, B = {head}; medians of "
+             f"{args.rounds} interleaved rounds (A first in each) =="]
     width = max((len(k) for k, *_ in table), default=10)
-    for k, ma, mb, ratio in table:
-        print(f"  {k:<{width}}  A {ma:>12,.4g}  B {mb:>12,.4g}  B/A {ratio:6.2f}")
+    lines += [f"  {k:<{width}}  A {_number(ma):>10}  B {_number(mb):>10}  B/A {ratio:5.2f}"
+              for k, ma, mb, ratio in table]
     if apart:
-        print("  printed by one side only: " + "; ".join(apart))
+        lines.append("  printed by one side only: " + "; ".join(apart))
+    print("\n".join(lines))
+    if args.record is not None:
+        args.record.mkdir(parents=True, exist_ok=True)
+        path = args.record / "bench-record.json"
+        kept = json.loads(path.read_text()) if path.exists() else {}
+        kept[f"ab-{args.bench.rsplit('.', 1)[-1]}"] = {**measurement.record(),
+                                                       "output": "\n".join(lines) + "\n"}
+        path.write_text(json.dumps(kept, indent=1, sort_keys=True) + "\n")
     return 0
+
+
+def _number(x: float) -> str:
+    """Thousands with separators, smaller values to four significant digits."""
+    return f"{x:,.0f}" if abs(x) >= 1000 else f"{x:.4g}"
 
 
 if __name__ == "__main__":
