@@ -36,16 +36,19 @@ REPO = Path(__file__).resolve().parents[1]
 # "  label text   12,345.6 /s ..." -> ("label text", 12345.6): the label is what precedes the
 # first number that stands alone (not part of a word such as "64 instances" inside the label:
 # such numbers are kept in the label when text follows them before the value's gap)
-ROW = re.compile(r"^\s*(?P<label>\S.*?\S)\s{2,}(?P<value>[-+]?\d[\d,]*(?:\.\d+)?)\b")
+ROW = re.compile(r"^\s*(?P<label>\S.*?\S)\s{2,}(?P<value>[-+]?\d[\d,]*(?:\.\d+)?)\b"
+                 r"(?:\s?(?P<unit>(?:/|[^\W\d])\S*))?")
 
 
 def rows(output: str) -> dict[str, float]:
-    """The first number after each labelled line's gap, by label (the last line wins)."""
+    """The first number after each labelled line's gap, by label with the number's unit when
+    one follows it (``label [/s]``; the last line wins)."""
     out = {}
     for line in output.splitlines():
         m = ROW.match(line)
         if m:
-            out[m["label"]] = float(m["value"].replace(",", ""))
+            key = m["label"] + (f" [{m['unit']}]" if m["unit"] else "")
+            out[key] = float(m["value"].replace(",", ""))
     return out
 
 

@@ -21,8 +21,8 @@ def test_rows_are_the_labelled_measurements_of_a_real_output():
     assert len(lines) >= 2
     for line in lines:
         label, value = line.strip().rsplit(" /s", 1)[0].rsplit(None, 1)
-        assert got[label.strip()] == float(value.replace(",", ""))
-    assert "raw pyzmq round trip" in got and "one episode at a time" in got
+        assert got[label.strip() + " [/s]"] == float(value.replace(",", ""))
+    assert "raw pyzmq round trip [µs]" in got and "one episode at a time [s]" in got
     # verdict lines (a target met or missed) are not measurements
     assert not any("target" in k for k in got)
 
