@@ -157,6 +157,12 @@ def test_smoke_map_end_to_end(smoke_cart_table_pipeline):
     assert summary.startswith(f"Over the {len(configs)} configurations the ledger holds")
     assert f"of the {table.claim.nunique()} claims keep one verdict" in summary
     assert "Where the LQR beats zero force (" in summary
+    # what each configuration's own runs cost, from their run.json (the default's are shared)
+    budget = vm.budget_lines(tmp_path, vm.configurations(smoke=True),
+                             table.groupby("configuration")["runs"].max(), scale="smoke")
+    cost = {r.split(" | ")[0].strip("| `"): r.split(" | ") for r in budget if r.startswith("| `")}
+    assert cost["default"][2] == "0" and cost["scene=light"][2] == str(len(runs.group_algos("cart-table")) * 2)
+    assert float(cost["scene=light"][3]) > 0 and budget[-1].startswith("In all ")
     # a second call reuses every run
     again = _map("--scale", "smoke", "--configs", ",".join(configs), root=tmp_path, timeout=300)
     assert again.returncode == 0 and "(0 to make)" in again.stdout, again.stdout[-2000:]

@@ -57,6 +57,7 @@ Generators:
   panel's episode ended;
 - ``verdict-map``: the verdict map the ledger holds, as its report has it, with how many of the
   configurations are in; ``verdict-map part=summary``: in one paragraph, with those not in yet;
+  ``verdict-map part=budget``: what each configuration's own runs cost, from their records;
 - ``scene-facts part=agreement|balance|zmp|source``: the cart-table engines against the reference
   engine, the LQR's peak tilt and force, the fall with no force, the biped's ZMP (``make scene-facts``);
 - ``demo``: what the newest published ``make demo`` printed, with its machine;

@@ -27,6 +27,7 @@ import json
 import math
 import os
 import sys
+import tempfile
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -428,10 +429,12 @@ def report(table: pd.DataFrame, learn: pd.DataFrame, configs: list[Configuration
 def docs_lines(root: Path, part: str = "report") -> list[str]:
     """The map the ledger holds (``verdict-map.csv`` and its learnability table, published from
     a ``make verdict-map``), as its report has it (``part=report``, with how many of the file's
-    configurations are in: the grid accumulates, a configuration at a time), or in one
-    paragraph with the configurations not in yet (``part=summary``)."""
-    if part not in ("report", "summary"):
-        raise protocol.BadArguments(f"verdict-map: no part {part!r}; known parts: report, summary")
+    configurations are in: the grid accumulates, a configuration at a time), in one paragraph
+    with the configurations not in yet (``part=summary``), or what each one's runs cost
+    (``part=budget``)."""
+    if part not in ("report", "summary", "budget"):
+        raise protocol.BadArguments(f"verdict-map: no part {part!r}; known parts: report, "
+                                    "summary, budget")
     path = root / "verdict-map.csv"
     if not path.exists():
         return ["(no verdict map in the ledger yet: `make verdict-map`, then `make publish`)"]
@@ -444,11 +447,51 @@ def docs_lines(root: Path, part: str = "report") -> list[str]:
     header = [f"{len(held)} of the {len(every)} configurations of `paper_figures/unknowns.yaml` "
               "are in the ledger: " + ", ".join(f"`{c.name}` ({seeds[c.name]:.0f} runs per task "
                                                 "and algorithm)" for c in held)]
+    if part == "budget":
+        return budget_lines(root, held, seeds)
     if part == "summary":
         missing = [f"`{c.name}`" for c in every if c not in held]
         return [summary_paragraph(table, learn, held)
                 + (f" Not in the ledger yet: {', '.join(missing)}." if missing else "")]
     return demote_headings(report_lines(table, learn, held, header)[2:])
+
+
+def budget_lines(root: Path, configs: list[Configuration], seeds: "pd.Series",
+                 scale: str = "paper") -> list[str]:
+    """Per configuration the ledger holds: its runs, how many of them are its own (under
+    ``verdict-map/<settings>/``, made for the map; the rest are shared: the figures' runs, or
+    another configuration's), and the training wall time of its own runs as their run.json
+    records it, summed and over two workers; the machines they ran on. What a configuration
+    not in yet would cost is read off its kind's rows."""
+    families, _, _ = load_axes()
+    rows, total, machines = [], 0.0, set()
+    with tempfile.TemporaryDirectory() as scratch:   # plan() writes variant files: not here
+        for c in configs:
+            n = seeds.get(c.name)     # NaN where none of its claims counts runs: the map's own
+            n = int(seeds.max() if n is None or pd.isna(n) else n)
+            planned = plan(c, families, Path(scratch), scale, list(range(1, n + 1)))
+            own, wall, missing = 0, 0.0, 0
+            for p in planned:
+                rel = p.root.relative_to(scratch)
+                if "verdict-map" not in rel.parts:
+                    continue                            # the figures' own runs, shared
+                own += 1
+                path = runs.run_dir(root / rel, p.spec.task, p.spec.algo, p.spec.seed) / "run.json"
+                if not path.exists():
+                    missing += 1
+                    continue
+                meta = json.loads(path.read_text())
+                wall += float(meta.get("total_wall_time_s") or 0.0)
+                machines.add((meta.get("machine") or {}).get("cpu_id") or (meta.get("machine") or {}).get("cpu", "?"))
+            total += wall
+            rows.append([f"`{c.name}`", len(planned), own - missing,
+                         f"{wall / 60:.1f}" if own - missing else "–",
+                         f"{wall / 120:.1f}" if own - missing else "–"])
+    lines = markdown_table(["configuration", "runs", "its own (made for the map)",
+                            "their training wall time (min)", "on two workers (min)"], rows)
+    return lines + ["", f"In all {total / 60:.0f} min of training ({total / 120:.0f} min on two "
+                    f"workers), on {', '.join(sorted(str(m) for m in machines)) or 'no machine'}; "
+                    "a run's start-up and the judging are not in it."]
 
 
 def summary_paragraph(table: pd.DataFrame, learn: pd.DataFrame, configs: list[Configuration]) -> str:
