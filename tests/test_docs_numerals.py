@@ -84,3 +84,16 @@ def test_a_fenced_block_of_output_counts_and_a_code_block_only_by_its_comments(t
     problems, _ = _check(_repo(tmp_path, text))
     assert [p.split(": typed number ")[1].split()[0] for p in problems] == ["'12'", "'1998.6'"]
     assert problems[0].startswith("docs/a.md:2:") and problems[1].startswith("docs/a.md:11:")
+
+
+def test_the_ledgers_list_of_no_data_blocks_names_each_block(tmp_path):
+    repo = _repo(tmp_path, "# A\n\n<!-- no-data -->\n*No data in the ledger* (measured on a gone "
+                           "machine): 62 %\n<!-- /no-data -->\n\ntext\n\n<!-- no-data -->\n"
+                           "*No data in the ledger*: the old sweep\n<!-- /no-data -->\n")
+    lines = docs._no_data(repo / "ledger", repo=repo)
+    assert lines[0].startswith("2 blocks of the docs are marked *No data* (`docs/a.md` 2)")
+    assert lines[-2:] == ["| `docs/a.md` | (measured on a gone machine): 62 % |",
+                          "| `docs/a.md` | the old sweep |"]
+    (repo / "docs" / "a.md").write_text("# A\n")
+    assert docs._no_data(repo / "ledger", repo=repo)[0].startswith("Nothing")
+

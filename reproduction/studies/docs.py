@@ -34,6 +34,7 @@ Generators:
 - ``table1``: the values the biped's hyperparameter files take from Table 1 (read from the
   files, the one place they live);
 - ``ledger-runs``: what the ledger holds, per group of runs, with the machines and commits;
+- ``no-data``: every block of the docs marked *No data*, per document (what the ledger lacks);
 - ``recheck``: every published ``make recheck``: ledger runs trained again, on which machine,
   equal or from which episode they differ;
 - ``fall-summary``: one sentence on that sweep, the learned waists against the classical one;
@@ -369,6 +370,25 @@ def _fall_thresholds(ledger: Path) -> list[str]:
     return fall_probability.threshold_lines(fall_probability.read_rows(path))
 
 
+def _no_data(_ledger: Path, repo: Path = REPO) -> list[str]:
+    """Every block of the README and docs/ marked *No data*, per document: what the ledger does
+    not hold yet (a measurement to make again, or a number to drop), so it reaches whoever plans
+    the next piece."""
+    rows = []
+    for path in documents(repo):
+        blocks = [m["body"] for m in numerals.NO_DATA.finditer(path.read_text())]
+        for body in blocks:
+            said = " ".join(body.split())
+            said = re.sub(r"^\*No data in the ledger\*:?\s*", "", said)
+            rows.append([f"`{path.relative_to(repo)}`", said[:110].rstrip() + ("…" if len(said) > 110 else "")])
+    if not rows:
+        return ["Nothing: every measured number of the docs is generated from the ledger."]
+    per_doc = pd.Series([r[0] for r in rows]).value_counts(sort=False)
+    return ([f"{len(rows)} blocks of the docs are marked *No data* ("
+             + ", ".join(f"{doc} {n}" for doc, n in per_doc.items()) + "); each begins:", ""]
+            + markdown_table(["document", "the block begins"], rows))
+
+
 def _recheck(ledger: Path) -> list[str]:
     """Every recheck the ledger holds (``make recheck``, published), one row per run and
     machine."""
@@ -417,6 +437,7 @@ GENERATORS: dict[str, Callable[..., list[str]]] = {"verdicts": _verdicts,
                                                    "ledger-runs": _ledger_runs,
                                                    "table1": _table1,
                                                    "recheck": _recheck,
+                                                   "no-data": _no_data,
                                                    "fall-summary": _fall_summary,
                                                    "fall-probability": _fall_probability,
                                                    "fall-thresholds": _fall_thresholds,
