@@ -40,6 +40,7 @@ Generators:
 - ``fall-summary``: one sentence on that sweep, the learned waists against the classical one;
 - ``fall-probability``: the ledger's sweep, per strategy, and the abstract's claim on it;
 - ``fall-thresholds``: per strategy of that sweep, the impact momenta it saves;
+- ``fall-slides strategies=locked,model_zmp``: how far their feet slid there, and the sweep's span;
 - ``profile-gap part=source|cart-table|calibration|sweep|disagreements``: what the vrep physics
   profile does to the scenes, from ``python -m bench.profile_gap --sweep``'s data (issue 27);
 - ``crosscheck-saturation task=biped``: every DDPG-family run of the task in the ledger, ours
@@ -370,6 +371,21 @@ def _fall_thresholds(ledger: Path) -> list[str]:
     return fall_probability.threshold_lines(fall_probability.read_rows(path))
 
 
+def _fall_slides(ledger: Path, strategies: str) -> list[str]:
+    """How far the feet of ``strategies`` slid on the ledger's sweep (``slide_summary``), and
+    the impact momenta the sweep spans."""
+    path = ledger / "fall-probability.csv"
+    if not path.exists():
+        return ["(no fall-probability sweep in the ledger yet)"]
+    rows = fall_probability.read_rows(path)
+    names = strategies.split(",")
+    first = [r for r in rows if r["strategy"] == names[0]]
+    momenta = [r["impact_momentum"] for r in first]
+    return ([f"- {fall_probability.slide_summary(rows, n)}" for n in names]
+            + [f"- the sweep: {len(first)} impacts per strategy and checkpoint, "
+               f"{min(momenta):.1f}–{max(momenta):.1f} N·s of impact momentum"])
+
+
 def _no_data(_ledger: Path, repo: Path = REPO) -> list[str]:
     """Every block of the README and docs/ marked *No data*, per document: what the ledger does
     not hold yet (a measurement to make again, or a number to drop), so it reaches whoever plans
@@ -441,6 +457,7 @@ GENERATORS: dict[str, Callable[..., list[str]]] = {"verdicts": _verdicts,
                                                    "fall-summary": _fall_summary,
                                                    "fall-probability": _fall_probability,
                                                    "fall-thresholds": _fall_thresholds,
+                                                   "fall-slides": _fall_slides,
                                                    "profile-gap": profile_gap.lines,
                                                    "engine-gap": engine_gap.docs_lines,
                                                    "transfer": transfer.docs_lines,
