@@ -34,6 +34,8 @@ Generators:
 - ``table1``: the values the biped's hyperparameter files take from Table 1 (read from the
   files, the one place they live);
 - ``ledger-runs``: what the ledger holds, per group of runs, with the machines and commits;
+- ``zmp-unit seeds=1,2``: the biped's runs under Eq. (24) in metres and in centimetres: first
+  scores, episode lengths, standing episodes;
 - ``no-data``: every block of the docs marked *No data*, per document (what the ledger lacks);
 - ``recheck``: every published ``make recheck``: ledger runs trained again, on which machine,
   equal or from which episode they differ;
@@ -386,6 +388,33 @@ def _fall_slides(ledger: Path, strategies: str) -> list[str]:
                f"{min(momenta):.1f}–{max(momenta):.1f} N·s of impact momentum"])
 
 
+def _zmp_unit(ledger: Path, seeds: str = "1,2") -> list[str]:
+    """Eq. (24)'s unit, read on the biped's runs of the ledger (the figures' in metres, the
+    verdict map's ``zmp_unit=cm``): per algorithm and unit, the first episode's score, the
+    mean episode length over the run and over its last 20 episodes, and how many of those
+    last 20 stand the full episode."""
+    wanted = [int(x) for x in seeds.split(",")]
+    where = {"m": ledger / "runs" / "biped",
+             "cm": ledger / "verdict-map" / "zmp_unit=cm" / "runs" / "biped"}
+    rows = []
+    for algo in ("ddpg", "mbmpc"):
+        for unit, base in where.items():
+            found = [base / algo / f"seed{k}" / "episodes.csv" for k in wanted]
+            if not all(f.exists() for f in found):
+                rows.append([runs.ALGO_LABELS.get(algo, algo), unit, "not in the ledger yet", "", "", ""])
+                continue
+            eps = [pd.read_csv(f) for f in found]
+            full = max(int(e["steps"].max()) for e in eps)
+            rows.append([runs.ALGO_LABELS.get(algo, algo), unit,
+                         ", ".join(f"{e['score'].iloc[0]:,.0f}" for e in eps),
+                         ", ".join(f"{e['steps'].mean():.0f}" for e in eps),
+                         ", ".join(f"{e['steps'].tail(20).mean():.0f}" for e in eps),
+                         ", ".join(f"{int((e['steps'].tail(20) >= full).sum())}" for e in eps)])
+    return markdown_table(["algorithm", "ZMP unit", f"first-episode score (seeds {seeds})",
+                           "mean episode length (steps)", "last 20 episodes: mean length",
+                           "last 20 standing the full episode"], rows)
+
+
 def _no_data(_ledger: Path, repo: Path = REPO) -> list[str]:
     """Every block of the README and docs/ marked *No data*, per document: what the ledger does
     not hold yet (a measurement to make again, or a number to drop), so it reaches whoever plans
@@ -458,6 +487,7 @@ GENERATORS: dict[str, Callable[..., list[str]]] = {"verdicts": _verdicts,
                                                    "fall-probability": _fall_probability,
                                                    "fall-thresholds": _fall_thresholds,
                                                    "fall-slides": _fall_slides,
+                                                   "zmp-unit": _zmp_unit,
                                                    "profile-gap": profile_gap.lines,
                                                    "engine-gap": engine_gap.docs_lines,
                                                    "transfer": transfer.docs_lines,
