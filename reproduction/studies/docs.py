@@ -36,6 +36,8 @@ Generators:
 - ``ledger-runs``: what the ledger holds, per group of runs, with the machines and commits;
 - ``zmp-unit seeds=1,2``: the biped's runs under Eq. (24) in metres and in centimetres: first
   scores, episode lengths, standing episodes;
+- ``training-rates group=cart-table``: per algorithm, the ledger's runs' training steps/s and
+  longest run, and the group's training time;
 - ``no-data``: every block of the docs marked *No data*, per document (what the ledger lacks);
 - ``recheck``: every published ``make recheck``: ledger runs trained again, on which machine,
   equal or from which episode they differ;
@@ -415,6 +417,39 @@ def _zmp_unit(ledger: Path, seeds: str = "1,2") -> list[str]:
                            "last 20 standing the full episode"], rows)
 
 
+def _training_rates(ledger: Path, group: str) -> list[str]:
+    """Per algorithm of the figure group, as the ledger's runs recorded it (run.json): the
+    training steps per second over the wire (median over its runs) and its longest run; and
+    the group's runs in all, one at a time and on two workers."""
+    rows, total, n, machines = [], 0.0, 0, set()
+    specs = runs.specs(group, "paper")
+    for algo in dict.fromkeys(s.algo for s in specs):
+        rates, walls = [], []
+        for s in (s for s in specs if s.algo == algo):
+            path = runs.run_dir(ledger, s.task, s.algo, s.seed) / MANIFEST
+            if not path.exists():
+                continue
+            meta = json.loads(path.read_text())
+            machine = meta.get("machine") or {}
+            machines.add(machine.get("cpu_id") or machine.get("cpu")
+                         or "a machine their run.json does not name (ledger/README.md, Pieces)")
+            wall, steps = float(meta.get("total_wall_time_s") or 0), int(meta.get("total_steps") or 0)
+            if wall > 0:
+                rates.append(steps / wall)
+                walls.append(wall)
+        if walls:
+            rows.append([runs.ALGO_LABELS.get(algo, algo), len(walls), f"{np.median(rates):,.0f}",
+                         f"{max(walls):.0f}"])
+            total, n = total + sum(walls), n + len(walls)
+    if not rows:
+        return [f"(no runs of {group} in the ledger yet)"]
+    return markdown_table(["algorithm", "runs", "training steps/s over the wire (median)",
+                           "longest run (s)"], rows) + [
+        "", f"The {n} runs' training took {total / 60:.1f} min one at a time, "
+            f"{total / 120:.1f} min on two workers (start-ups and baselines not counted), on "
+            f"{', '.join(sorted(machines))}."]
+
+
 def _no_data(_ledger: Path, repo: Path = REPO) -> list[str]:
     """Every block of the README and docs/ marked *No data*, per document: what the ledger does
     not hold yet (a measurement to make again, or a number to drop), so it reaches whoever plans
@@ -424,7 +459,7 @@ def _no_data(_ledger: Path, repo: Path = REPO) -> list[str]:
         blocks = [m["body"] for m in numerals.NO_DATA.finditer(path.read_text())]
         for body in blocks:
             said = " ".join(body.split())
-            said = re.sub(r"^\*No data in the ledger\*:?\s*", "", said)
+            said = re.sub(r"^\*No data in the ledger:?\*:?\s*", "", said)
             rows.append([f"`{path.relative_to(repo)}`", said[:110].rstrip() + ("…" if len(said) > 110 else "")])
     if not rows:
         return ["Nothing: every measured number of the docs is generated from the ledger."]
@@ -488,6 +523,7 @@ GENERATORS: dict[str, Callable[..., list[str]]] = {"verdicts": _verdicts,
                                                    "fall-thresholds": _fall_thresholds,
                                                    "fall-slides": _fall_slides,
                                                    "zmp-unit": _zmp_unit,
+                                                   "training-rates": _training_rates,
                                                    "profile-gap": profile_gap.lines,
                                                    "engine-gap": engine_gap.docs_lines,
                                                    "transfer": transfer.docs_lines,
