@@ -269,7 +269,7 @@ def _reference_scores(ledger: Path, group: str) -> list[str]:
         baselines, note = reference.baseline_episodes(cache, specs, progress=lambda _m: None)
     if baselines is None:
         return [f"(no reference scores in the ledger: {note})"]
-    step_s = 0.01                                   # one env step: the paper's 10 ms
+    step_s = scene_facts.DT                         # one env step: the paper's 10 ms
     parts = []
     for task in dict.fromkeys(s.task for s in specs):
         starts = baselines[baselines.task == task]
