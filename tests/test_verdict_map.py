@@ -162,7 +162,9 @@ def test_smoke_map_end_to_end(smoke_cart_table_pipeline):
                              table.groupby("configuration")["runs"].max(), scale="smoke")
     cost = {r.split(" | ")[0].strip("| `"): r.split(" | ") for r in budget if r.startswith("| `")}
     assert cost["default"][2] == "0" and cost["scene=light"][2] == str(len(runs.group_algos("cart-table")) * 2)
-    assert float(cost["scene=light"][3]) > 0 and budget[-1].startswith("In all ")
+    # read from its runs' records ("–" where none is): smoke runs may train in under 3 s, "0.0" min
+    assert cost["scene=light"][3] != "–" and float(cost["scene=light"][3]) >= 0
+    assert cost["default"][3] == "–" and budget[-1].startswith("In all ")
     # a second call reuses every run
     again = _map("--scale", "smoke", "--configs", ",".join(configs), root=tmp_path, timeout=300)
     assert again.returncode == 0 and "(0 to make)" in again.stdout, again.stdout[-2000:]
