@@ -42,12 +42,18 @@ class Measurement:
         return record
 
 
+def machine_label(machine: dict[str, Any] | None, missing: str = "?") -> str:
+    """The CPU a record names: its family/model/stepping when recorded, else its brand."""
+    machine = machine or {}
+    return str(machine.get("cpu_id") or machine.get("cpu") or missing)
+
+
 def sentence(record: dict[str, Any], end: str = ".") -> str:
     """"Measured <when> by `<command>` at commit <c>, on <CPU> (<n> cores), load average <a>
     before and <b> after, in <s> s" + ``end``."""
     m = record["machine"]
     return (f"Measured {record['started'][:16].replace('T', ' ')} by `{record['command']}` at "
-            f"commit {str(record['git_commit'])[:7]}, on {m.get('cpu_id') or m['cpu']} "
+            f"commit {str(record['git_commit'])[:7]}, on {machine_label(m)} "
             f"({m['cores']} cores), load average {record['load_before'][0]:.1f} before and "
             f"{record['load_after'][0]:.1f} after, in {record['wall_s']:.0f} s{end}")
 

@@ -430,9 +430,8 @@ def _training_rates(ledger: Path, group: str) -> list[str]:
             if not path.exists():
                 continue
             meta = json.loads(path.read_text())
-            machine = meta.get("machine") or {}
-            machines.add(machine.get("cpu_id") or machine.get("cpu")
-                         or "a machine their run.json does not name (ledger/README.md, Pieces)")
+            machines.add(provenance.machine_label(
+                meta.get("machine"), "a machine their run.json does not name (ledger/README.md, Pieces)"))
             wall, steps = float(meta.get("total_wall_time_s") or 0), int(meta.get("total_steps") or 0)
             if wall > 0:
                 rates.append(steps / wall)

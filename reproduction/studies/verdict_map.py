@@ -40,7 +40,7 @@ from client.run_dir import DamagedRun, read_manifest
 from client.tasks import FAMILIES, TASKS
 from client.train import env_options
 
-from ..core import reference, runs, variants
+from ..core import provenance, reference, runs, variants
 from ..execute import pipeline
 from ..execute.jobs import take_back_sigint
 from ..report import diff
@@ -470,23 +470,19 @@ def budget_lines(root: Path, configs: list[Configuration], seeds: "pd.Series",
             n = seeds.get(c.name)     # NaN where none of its claims counts runs: the map's own
             n = int(seeds.max() if n is None or pd.isna(n) else n)
             planned = plan(c, families, Path(scratch), scale, list(range(1, n + 1)))
-            own, wall, missing = 0, 0.0, 0
+            own, wall = 0, 0.0
             for p in planned:
                 rel = p.root.relative_to(scratch)
-                if "verdict-map" not in rel.parts:
+                path = runs.run_dir(root / rel, p.spec.task, p.spec.algo, p.spec.seed) / "run.json"
+                if "verdict-map" not in rel.parts or not path.exists():
                     continue                            # the figures' own runs, shared
                 own += 1
-                path = runs.run_dir(root / rel, p.spec.task, p.spec.algo, p.spec.seed) / "run.json"
-                if not path.exists():
-                    missing += 1
-                    continue
                 meta = json.loads(path.read_text())
                 wall += float(meta.get("total_wall_time_s") or 0.0)
-                machines.add((meta.get("machine") or {}).get("cpu_id") or (meta.get("machine") or {}).get("cpu", "?"))
+                machines.add(provenance.machine_label(meta.get("machine")))
             total += wall
-            rows.append([f"`{c.name}`", len(planned), own - missing,
-                         f"{wall / 60:.1f}" if own - missing else "–",
-                         f"{wall / 120:.1f}" if own - missing else "–"])
+            rows.append([f"`{c.name}`", len(planned), own,
+                         f"{wall / 60:.1f}" if own else "–", f"{wall / 120:.1f}" if own else "–"])
     lines = markdown_table(["configuration", "runs", "its own (made for the map)",
                             "their training wall time (min)", "on two workers (min)"], rows)
     return lines + ["", f"In all {total / 60:.0f} min of training ({total / 120:.0f} min on two "
